@@ -1,0 +1,26 @@
+//! Human motion for I-CTRL: CMU BVH clips, the motion library, and their conversion to the robots' world.
+//!
+//! What lives where:
+//!
+//! * [`bvh`]: the BVH file format. [`Bvh::parse`] reads the hierarchy and the raw channel values
+//!   (file units, degrees, the file's axes); every error is a [`BvhError`] with its line number.
+//! * [`human`]: [`HumanMotion`], a clip in metres and the robots' Z-up, X-forward world, with the T-pose frame 0
+//!   skipped, resampled (60 fps by default) and forward kinematics giving every joint's world position and
+//!   orientation per frame.
+//! * [`manifest`]: [`MotionEntry`], one clip's record in `manifest.json` (category, tags, texts, frame counts).
+//! * [`library`]: [`MotionLibrary`], the clips of a motions directory: lookup by id, category and tag filters,
+//!   text search and [`MotionLibrary::load_clip`].
+//!
+//! The data and its conventions (CMU skeleton, 1 unit = 0.056444 m, Y-up, frame 0 T-pose) are described in
+//! `motions/README.md` next to the data. The data used in this project was obtained from mocap.cs.cmu.edu.
+//! The database was created with funding from NSF EIA-0196217.
+
+pub mod bvh;
+pub mod human;
+pub mod library;
+pub mod manifest;
+
+pub use bvh::{Bvh, BvhError, BvhErrorKind, BvhJoint, Channel};
+pub use human::{CMU_UNIT_M, DEFAULT_TARGET_FPS, HumanFrame, HumanMotion, HumanMotionConfig, HumanMotionError};
+pub use library::{LibraryError, MANIFEST_FILE_NAME, MotionLibrary, SearchHit};
+pub use manifest::{MotionEntry, MotionStats};

@@ -1,0 +1,217 @@
+//! [`MotionLibrary`]: the clips listed in `manifest.json`, with lookup, filters, text search and clip loading.
+
+use crate::bvh::{Bvh, BvhError};
+use crate::human::{HumanMotion, HumanMotionConfig, HumanMotionError};
+use crate::manifest::MotionEntry;
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// File name of the manifest inside the motions directory.
+pub const MANIFEST_FILE_NAME: &str = "manifest.json";
+
+/// Why the library or one of its clips could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum LibraryError {
+    #[error("motion manifest not found: looked for {}", path.display())]
+    ManifestMissing { path: PathBuf },
+    #[error("cannot read motion manifest {}: {source}", path.display())]
+    ManifestRead { path: PathBuf, source: io::Error },
+    #[error("invalid motion manifest {}: {source}", path.display())]
+    ManifestInvalid { path: PathBuf, source: serde_json::Error },
+    #[error("motion manifest {} lists id `{id}` twice", path.display())]
+    DuplicateId { path: PathBuf, id: String },
+    #[error("unknown motion id `{id}` (the library has {available} clips)")]
+    UnknownMotion { id: String, available: usize },
+    #[error("BVH file of motion `{id}` not found: {}", path.display())]
+    BvhMissing { id: String, path: PathBuf },
+    #[error("cannot read BVH file {}: {source}", path.display())]
+    BvhRead { path: PathBuf, source: io::Error },
+    #[error("in {}: {source}", path.display())]
+    Bvh { path: PathBuf, source: BvhError },
+    #[error("cannot convert motion `{id}`: {source}")]
+    Human { id: String, source: HumanMotionError },
+}
+
+/// A search result: a clip and how many distinct query words it matched.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchHit<'a> {
+    pub entry: &'a MotionEntry,
+    /// Number of distinct query words found in the clip's texts, CMU description, id or tags.
+    pub matched_words: usize,
+}
+
+/// The motion clips of one motions directory (`manifest.json` plus the BVH files it names).
+#[derive(Debug, Clone)]
+pub struct MotionLibrary {
+    dir: PathBuf,
+    /// Sorted by id.
+    entries: Vec<MotionEntry>,
+    /// Per entry: the sorted, de-duplicated lower-case words of its searchable text.
+    search_words: Vec<Vec<String>>,
+}
+
+/// Lower-case words of `text`: maximal runs of letters and digits (`normal_pace` gives `normal`, `pace`).
+fn words(text: &str) -> impl Iterator<Item = String> + '_ {
+    text.split(|c: char| !c.is_alphanumeric()).filter(|w| !w.is_empty()).map(str::to_lowercase)
+}
+
+/// Whether `query_word` occurs in `doc_words` (sorted): as a whole word, or, for query words of three or
+/// more characters, as the start of a word (`walk` matches `walks`, `walking`).
+fn contains_word(doc_words: &[String], query_word: &str) -> bool {
+    let start = doc_words.partition_point(|w| w.as_str() < query_word);
+    doc_words.get(start).is_some_and(|w| w == query_word || (query_word.chars().count() >= 3 && w.starts_with(query_word)))
+}
+
+impl MotionLibrary {
+    /// Reads `motions_dir/manifest.json`. The BVH files are read only by [`MotionLibrary::load_clip`].
+    pub fn load(motions_dir: &Path) -> Result<Self, LibraryError> {
+        let path = motions_dir.join(MANIFEST_FILE_NAME);
+        let text = std::fs::read_to_string(&path).map_err(|source| match source.kind() {
+            io::ErrorKind::NotFound => LibraryError::ManifestMissing { path: path.clone() },
+            _ => LibraryError::ManifestRead { path: path.clone(), source },
+        })?;
+        let mut entries: Vec<MotionEntry> = serde_json::from_str(&text)
+            .map_err(|source| LibraryError::ManifestInvalid { path: path.clone(), source })?;
+        entries.sort_by(|a, b| a.id.cmp(&b.id));
+        if let Some(pair) = entries.windows(2).find(|pair| pair[0].id == pair[1].id) {
+            return Err(LibraryError::DuplicateId { path, id: pair[0].id.clone() });
+        }
+        let search_words = entries
+            .iter()
+            .map(|e| {
+                let fields = e.texts.iter().chain(&e.tags).chain([&e.cmu_description, &e.id]);
+                let mut w: Vec<String> = fields.flat_map(|f| words(f)).collect();
+                w.sort();
+                w.dedup();
+                w
+            })
+            .collect();
+        Ok(Self { dir: motions_dir.to_path_buf(), entries, search_words })
+    }
+
+    /// The motions directory this library was loaded from.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// All clips, sorted by id.
+    pub fn list(&self) -> &[MotionEntry] {
+        &self.entries
+    }
+
+    /// Number of clips.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether the manifest lists no clip.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The clip with this exact id.
+    pub fn get(&self, id: &str) -> Option<&MotionEntry> {
+        let index = self.entries.binary_search_by(|e| e.id.as_str().cmp(id)).ok()?;
+        self.entries.get(index)
+    }
+
+    /// The distinct categories, sorted.
+    pub fn categories(&self) -> Vec<&str> {
+        let mut categories: Vec<&str> = self.entries.iter().map(|e| e.category.as_str()).collect();
+        categories.sort_unstable();
+        categories.dedup();
+        categories
+    }
+
+    /// Clips whose category is `category` (ASCII case-insensitive), sorted by id.
+    pub fn in_category(&self, category: &str) -> Vec<&MotionEntry> {
+        self.entries.iter().filter(|e| e.category.eq_ignore_ascii_case(category)).collect()
+    }
+
+    /// Clips that carry `tag` (ASCII case-insensitive, whole tag), sorted by id.
+    pub fn with_tag(&self, tag: &str) -> Vec<&MotionEntry> {
+        self.entries.iter().filter(|e| e.tags.iter().any(|t| t.eq_ignore_ascii_case(tag))).collect()
+    }
+
+    /// Clips matching a free-text query, best first.
+    ///
+    /// The query and each clip's texts, CMU description, id and tags are split into lower-case words. A clip's
+    /// score is the number of distinct query words it contains (a query word of three or more characters also
+    /// matches words it begins: `walk` finds `walks`). Clips matching no word are left out; ties are in id
+    /// order. A query without words returns every clip (score 0), in id order.
+    pub fn search(&self, query: &str) -> Vec<SearchHit<'_>> {
+        let mut query_words: Vec<String> = words(query).collect();
+        query_words.sort();
+        query_words.dedup();
+        let mut hits: Vec<SearchHit<'_>> = self
+            .entries
+            .iter()
+            .zip(&self.search_words)
+            .map(|(entry, doc)| SearchHit {
+                entry,
+                matched_words: query_words.iter().filter(|q| contains_word(doc, q)).count(),
+            })
+            .filter(|hit| query_words.is_empty() || hit.matched_words > 0)
+            .collect();
+        // Stable: equal scores keep id order.
+        hits.sort_by(|a, b| b.matched_words.cmp(&a.matched_words));
+        hits
+    }
+
+    /// Path of the clip's BVH file (`motions_dir/<file>`).
+    pub fn bvh_path(&self, id: &str) -> Result<PathBuf, LibraryError> {
+        Ok(self.dir.join(&self.entry(id)?.file))
+    }
+
+    /// Reads and parses the clip's BVH file, unconverted.
+    pub fn load_bvh(&self, id: &str) -> Result<Bvh, LibraryError> {
+        let path = self.bvh_path(id)?;
+        let text = std::fs::read_to_string(&path).map_err(|source| match source.kind() {
+            io::ErrorKind::NotFound => LibraryError::BvhMissing { id: id.to_owned(), path: path.clone() },
+            _ => LibraryError::BvhRead { path: path.clone(), source },
+        })?;
+        Bvh::parse(&text).map_err(|source| LibraryError::Bvh { path, source })
+    }
+
+    /// Loads the clip as a [`HumanMotion`] at 60 fps in metres and robot axes, skipping frame 0 when the
+    /// manifest marks it as the T-pose (`tpose_frame0`).
+    pub fn load_clip(&self, id: &str) -> Result<HumanMotion, LibraryError> {
+        let config =
+            HumanMotionConfig { skip_first_frame: self.entry(id)?.tpose_frame0, ..HumanMotionConfig::default() };
+        self.load_clip_with(id, &config)
+    }
+
+    /// Loads the clip as a [`HumanMotion`] with an explicit conversion config (used as given, including
+    /// `skip_first_frame`).
+    pub fn load_clip_with(&self, id: &str, config: &HumanMotionConfig) -> Result<HumanMotion, LibraryError> {
+        let bvh = self.load_bvh(id)?;
+        HumanMotion::from_bvh(&bvh, config).map_err(|source| LibraryError::Human { id: id.to_owned(), source })
+    }
+
+    fn entry(&self, id: &str) -> Result<&MotionEntry, LibraryError> {
+        self.get(id).ok_or_else(|| LibraryError::UnknownMotion { id: id.to_owned(), available: self.entries.len() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn words_split_on_punctuation_and_lowercase() {
+        let w: Vec<String> = words("Slow walk/stride, normal_pace CMU_07").collect();
+        assert_eq!(w, ["slow", "walk", "stride", "normal", "pace", "cmu", "07"]);
+    }
+
+    #[test]
+    fn prefix_match_only_for_longer_query_words() {
+        let doc: Vec<String> = ["a", "walks", "person"].map(String::from).to_vec();
+        let mut doc = doc;
+        doc.sort();
+        assert!(contains_word(&doc, "walk"));
+        assert!(contains_word(&doc, "walks"));
+        assert!(contains_word(&doc, "a"));
+        assert!(!contains_word(&doc, "p"));
+        assert!(!contains_word(&doc, "walker"));
+    }
+}

@@ -1,0 +1,178 @@
+//! Per-robot configuration: one TOML file per robot in the repository's `robots/config/` folder.
+//!
+//! The files are compiled into the binary, so `ictrl` runs from anywhere; the URDF and meshes they point at
+//! live in the data directory. A config says only what differs between robots (SPEC §2: kinematics, PD gains,
+//! feet/torso links, scale); rewards, δ, PPO and network settings are shared.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, RobotError};
+
+/// The robots this project ships, in display order, with their config text.
+const CONFIGS: &[(&str, &str)] = &[
+    ("bruce", include_str!("../config/bruce.toml")),
+    ("h1", include_str!("../config/h1.toml")),
+    ("g1", include_str!("../config/g1.toml")),
+    ("atlas", include_str!("../config/atlas.toml")),
+    ("jvrc1", include_str!("../config/jvrc1.toml")),
+];
+
+/// Names of all shipped robots, in display order.
+pub fn robot_names() -> Vec<&'static str> {
+    CONFIGS.iter().map(|(n, _)| *n).collect()
+}
+
+/// A joint group; δ (the residual bound) is set per group (SPEC §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointGroup {
+    Legs,
+    Torso,
+    Arms,
+}
+
+impl JointGroup {
+    pub const ALL: [JointGroup; 3] = [JointGroup::Legs, JointGroup::Torso, JointGroup::Arms];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JointGroup::Legs => "legs",
+            JointGroup::Torso => "torso",
+            JointGroup::Arms => "arms",
+        }
+    }
+}
+
+/// The paper's figures for a robot (its Table), kept for comparison with the URDF.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperFigures {
+    pub dof: usize,
+    pub mass_kg: f64,
+    pub height_m: f64,
+}
+
+/// Actuated joints per group, in the order the policy sees them (legs, then torso, then arms).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Groups {
+    pub legs: Vec<String>,
+    #[serde(default)]
+    pub torso: Vec<String>,
+    pub arms: Vec<String>,
+}
+
+/// Replaces a URDF joint limit where the upstream file has none that makes sense (BRUCE's URDF gives
+/// `lower = upper` and zero effort for every joint).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointOverride {
+    pub lower_rad: f64,
+    pub upper_rad: f64,
+    pub effort_nm: f64,
+    pub velocity_rad_s: f64,
+}
+
+/// Which robot links carry the human segments the retargeter matches (SPEC §11).
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RetargetLinks {
+    /// Human joint name → robot link name; the retargeter matches directions between consecutive pairs.
+    #[serde(default)]
+    pub links: BTreeMap<String, String>,
+}
+
+/// One robot's configuration.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Short name used on the command line and in URLs (`bruce`, `h1`, ...).
+    pub name: String,
+    /// Name for people ("Unitree H1").
+    pub display_name: String,
+    /// URDF path relative to `<data>/robots`.
+    pub urdf: String,
+    /// Human-to-robot scale for root positions and linear velocities (SPEC §2).
+    pub scale: f64,
+    /// Link whose pose is the "torso" of the torso rewards.
+    pub torso_link: String,
+    /// Left and right foot links (foot rewards, contacts, "a foot may touch the ground").
+    pub left_foot: String,
+    pub right_foot: String,
+    /// For collision meshes the physics cannot read (JVRC-1's `.dae`): a folder, relative to the URDF, of
+    /// STL convex hulls with the same file stem in the same link frames.
+    #[serde(default)]
+    pub collision_mesh_dir: Option<String>,
+    pub paper: PaperFigures,
+    pub groups: Groups,
+    /// Non-fixed URDF joints beyond the paper's DoF: locked at 0 (SPEC §2).
+    #[serde(default)]
+    pub locked: Vec<String>,
+    /// Standing pose, radians; joints not named are 0.
+    #[serde(default)]
+    pub default_pose: BTreeMap<String, f64>,
+    /// Joint limits that replace the URDF's (documented per robot in its file).
+    #[serde(default)]
+    pub joint_overrides: BTreeMap<String, JointOverride>,
+    #[serde(default)]
+    pub retarget: RetargetLinks,
+}
+
+impl RobotConfig {
+    /// The shipped config of robot `name`.
+    pub fn builtin(name: &str) -> Result<Self> {
+        let Some((_, text)) = CONFIGS.iter().find(|(n, _)| n.eq_ignore_ascii_case(name)) else {
+            return Err(RobotError::UnknownRobot { name: name.to_string(), known: robot_names().join(", ") });
+        };
+        Self::from_toml(name, text)
+    }
+
+    /// Parses a config from TOML text.
+    pub fn from_toml(name: &str, text: &str) -> Result<Self> {
+        let config: RobotConfig =
+            toml::from_str(text).map_err(|e| RobotError::BadConfig { name: name.into(), detail: e.to_string() })?;
+        config.check()?;
+        Ok(config)
+    }
+
+    /// Actuated joint names in policy order (legs, torso, arms) with their group.
+    pub fn actuated(&self) -> Vec<(&str, JointGroup)> {
+        let g = &self.groups;
+        g.legs
+            .iter()
+            .map(|j| (j.as_str(), JointGroup::Legs))
+            .chain(g.torso.iter().map(|j| (j.as_str(), JointGroup::Torso)))
+            .chain(g.arms.iter().map(|j| (j.as_str(), JointGroup::Arms)))
+            .collect()
+    }
+
+    fn check(&self) -> Result<()> {
+        let bad = |detail: String| RobotError::BadConfig { name: self.name.clone(), detail };
+        let actuated = self.actuated();
+        if actuated.len() != self.paper.dof {
+            return Err(bad(format!(
+                "{} actuated joints in [groups] but the paper's DoF is {}",
+                actuated.len(),
+                self.paper.dof
+            )));
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for name in actuated.iter().map(|(n, _)| *n).chain(self.locked.iter().map(String::as_str)) {
+            if !seen.insert(name) {
+                return Err(bad(format!("joint '{name}' is listed twice in [groups]/locked")));
+            }
+        }
+        if !(self.scale.is_finite() && self.scale > 0.0) {
+            return Err(bad(format!("scale must be a positive number, got {}", self.scale)));
+        }
+        for (joint, o) in &self.joint_overrides {
+            let finite = [o.lower_rad, o.upper_rad, o.effort_nm, o.velocity_rad_s].iter().all(|v| v.is_finite());
+            if !finite || o.lower_rad >= o.upper_rad || o.effort_nm <= 0.0 || o.velocity_rad_s <= 0.0 {
+                return Err(bad(format!("joint_overrides.{joint} needs lower < upper and positive effort/velocity")));
+            }
+        }
+        Ok(())
+    }
+}

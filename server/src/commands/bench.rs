@@ -1,0 +1,28 @@
+//! `ictrl bench ...`: throughput figures.
+
+use std::sync::Arc;
+
+use anyhow::{Result, bail};
+use ictrl_robots::{DataDir, Robot};
+use ictrl_sim::physics::RobotTemplate;
+
+pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, json: bool) -> Result<()> {
+    if envs == 0 {
+        bail!("--envs must be at least 1");
+    }
+    let seconds = super::positive("seconds", seconds)?;
+    if cfg!(debug_assertions) {
+        eprintln!("warning: this is a debug build; measure with `cargo run --release -- bench ...`");
+    }
+    let robot = Arc::new(Robot::load(data, robot)?);
+    let template = Arc::new(RobotTemplate::new(robot)?);
+    let report = ictrl_sim::bench_sim(&template, envs, seconds)?;
+    if json {
+        return super::print_json(&report);
+    }
+    println!(
+        "{}: {} envs on {} threads: {:.0} physics steps/s ({:.0} per core)",
+        report.robot, report.envs, report.threads, report.sim_steps_per_s, report.sim_steps_per_s_per_core
+    );
+    Ok(())
+}

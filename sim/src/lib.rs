@@ -1,0 +1,13 @@
+//! Simulation for ictrl: rapier3d physics of the robots and (later) the imitation environment.
+//!
+//! | module | what |
+//! |---|---|
+//! | `physics/` | robot template (bodies, shapes, joints), one world per robot, terrain |
+//! | `stand.rs` | the standing check and the physics benchmark |
+
+mod error;
+pub mod physics;
+mod stand;
+
+pub use error::{Result, SimError};
+pub use stand::{SimBench, StandReport, bench_sim, stand, standing_world};

@@ -1,0 +1,394 @@
+//! One rapier world holding one robot on the ground, driven by PD motors at its actuated joints.
+//!
+//! A world is built afresh for every episode ([`RobotWorld::new`]): that makes episodes independent and a
+//! rollout bit-identical for the same inputs (no warm-start or contact cache survives a reset), and it is the
+//! natural place to apply per-episode randomization (masses, friction, gains). Building costs a fraction of a
+//! millisecond because the shapes are shared with the [`RobotTemplate`].
+//!
+//! Decisions (ours): multibody (reduced-coordinate) joints, since impulse joints cannot hold a humanoid up
+//! (FACTS.md); force-based motors with stiffness in N·m/rad; self-collisions off (the reference motions
+//! are kinematically valid and contacts between the robot's own links cost more than they add; the robot
+//! collides with the ground); 4 solver iterations at 120 Hz.
+
+use std::sync::Arc;
+
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+
+use super::convert;
+use super::template::RobotTemplate;
+use super::terrain::Terrain;
+use crate::error::{Result, SimError};
+
+/// Physics rate: 120 Hz (SPEC §3).
+pub const PHYSICS_DT_S: f64 = 1.0 / 120.0;
+/// Friction coefficient of robot and ground before randomization (ours).
+pub const BASE_FRICTION: f64 = 1.0;
+/// Standard gravity, pointing down the world's Z axis.
+pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// The state a world starts in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotState {
+    pub root_pose_world: Isometry3<f64>,
+    /// Root linear velocity in the world frame (m/s).
+    pub root_linvel_world: Vector3<f64>,
+    /// Root angular velocity in the world frame (rad/s).
+    pub root_angvel_world: Vector3<f64>,
+    pub q_rad: Vec<f64>,
+    pub qd_rad_s: Vec<f64>,
+}
+
+impl RobotState {
+    /// At rest in pose `q_rad` with the root at `root_pose_world`.
+    pub fn at_rest(root_pose_world: Isometry3<f64>, q_rad: Vec<f64>) -> Self {
+        let n = q_rad.len();
+        Self {
+            root_pose_world,
+            root_linvel_world: Vector3::zeros(),
+            root_angvel_world: Vector3::zeros(),
+            q_rad,
+            qd_rad_s: vec![0.0; n],
+        }
+    }
+}
+
+/// Per-world physical parameters (the dynamics part of domain randomization, SPEC §6, sets them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldParams {
+    pub terrain: Terrain,
+    /// Multiplies every contact's friction.
+    pub friction_scale: f64,
+    /// Multiplies each body's mass and inertia (one per [`RobotTemplate::bodies`]); empty means all 1.
+    pub mass_scales: Vec<f64>,
+    /// Multiplies kp and kd of each actuated joint; empty means all 1.
+    pub gain_scales: Vec<f64>,
+}
+
+impl Default for WorldParams {
+    fn default() -> Self {
+        Self { terrain: Terrain::Flat, friction_scale: 1.0, mass_scales: Vec::new(), gain_scales: Vec::new() }
+    }
+}
+
+/// Contact of one foot with the ground.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FootContact {
+    pub in_contact: bool,
+    /// Magnitude of the contact force over the last physics step (N).
+    pub force_n: f64,
+}
+
+/// A rapier world simulating one robot.
+pub struct RobotWorld {
+    template: Arc<RobotTemplate>,
+    world: PhysicsWorld,
+    body_handles: Vec<RigidBodyHandle>,
+    /// Multibody link id of every body.
+    link_ids: Vec<usize>,
+    multibody: MultibodyIndex,
+    ground: ColliderHandle,
+    /// Colliders of the left and right foot bodies.
+    foot_colliders: [Vec<ColliderHandle>; 2],
+    other_colliders: Vec<ColliderHandle>,
+    kp: Vec<f64>,
+    kd: Vec<f64>,
+    effort: Vec<f64>,
+    q_target_rad: Vec<f64>,
+    torque_nm: Vec<f64>,
+    steps: u64,
+}
+
+impl RobotWorld {
+    /// Builds a world with the robot in `state` and PD targets equal to `state.q_rad`.
+    pub fn new(template: Arc<RobotTemplate>, state: &RobotState, params: &WorldParams) -> Result<Self> {
+        let robot = &template.robot;
+        let dof = robot.dof();
+        if state.q_rad.len() != dof || state.qd_rad_s.len() != dof {
+            return Err(SimError::Invalid(format!("state has {} joint angles, {} expects {dof}", state.q_rad.len(), robot.name())));
+        }
+        let nb = template.bodies.len();
+        let scale_of = |v: &Vec<f64>, i: usize| v.get(i).copied().unwrap_or(1.0);
+        if !params.mass_scales.is_empty() && params.mass_scales.len() != nb {
+            return Err(SimError::Invalid(format!("{} mass scales for {nb} bodies", params.mass_scales.len())));
+        }
+        if !params.gain_scales.is_empty() && params.gain_scales.len() != dof {
+            return Err(SimError::Invalid(format!("{} gain scales for {dof} joints", params.gain_scales.len())));
+        }
+
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2 as f32);
+        world.integration_parameters.dt = PHYSICS_DT_S as f32;
+        world.integration_parameters.num_solver_iterations = 4;
+
+        let friction = (BASE_FRICTION * params.friction_scale) as f32;
+        let ground = params.terrain.insert(&mut world, friction);
+
+        // Bodies at their poses for q = 0 (the multibody moves them to `state` below).
+        let zero_q = vec![0.0; dof];
+        let link_poses = robot.model.forward_kinematics(&state.root_pose_world, &zero_q);
+        let mut body_handles = Vec::with_capacity(nb);
+        let mut foot_colliders: [Vec<ColliderHandle>; 2] = [Vec::new(), Vec::new()];
+        let mut other_colliders = Vec::new();
+        for (bi, body) in template.bodies.iter().enumerate() {
+            let pose = link_poses[body.link];
+            let mut mass = body.mass;
+            let s = scale_of(&params.mass_scales, bi) as f32;
+            mass.set_mass(mass.mass() * s, true);
+            let rb = RigidBodyBuilder::dynamic().pose(convert::pose(&pose)).additional_mass_properties(mass).build();
+            let handle = world.bodies.insert(rb);
+            for (shape, in_body) in &body.shapes {
+                let collider = ColliderBuilder::new(shape.clone())
+                    .position(convert::pose(in_body))
+                    .density(0.0)
+                    .friction(friction)
+                    .build();
+                let ch = world.colliders.insert_with_parent(collider, handle, &mut world.bodies);
+                if body.is_foot {
+                    let side = usize::from(template.link_body[robot.right_foot_link].0 == bi);
+                    foot_colliders[side].push(ch);
+                } else {
+                    other_colliders.push(ch);
+                }
+            }
+            body_handles.push(handle);
+        }
+
+        let mut kp = Vec::with_capacity(dof);
+        let mut kd = Vec::with_capacity(dof);
+        for (j, g) in robot.gains.iter().enumerate() {
+            let s = scale_of(&params.gain_scales, j);
+            kp.push(g.kp * s);
+            kd.push(g.kd * s);
+        }
+        let effort: Vec<f64> = robot.model.joints.iter().map(|j| j.effort_nm).collect();
+
+        for (bi, body) in template.bodies.iter().enumerate() {
+            let Some(joint) = &body.joint else { continue };
+            let axis = joint.axis.into_inner();
+            let align = UnitQuaternion::rotation_between(&Vector3::x(), &axis)
+                .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
+            let align = Isometry3::from_parts(nalgebra::Translation3::identity(), align);
+            let j = &robot.model.joints[joint.dof];
+            let mut data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(convert::pose(&(joint.frame_in_parent * align)))
+                .local_frame2(convert::pose(&align))
+                .limits(JointAxis::AngX, [j.lower_rad as f32, j.upper_rad as f32])
+                .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                .build();
+            data.set_motor_position(
+                JointAxis::AngX,
+                state.q_rad[joint.dof] as f32,
+                kp[joint.dof] as f32,
+                kd[joint.dof] as f32,
+            );
+            data.set_motor_max_force(JointAxis::AngX, effort[joint.dof] as f32);
+            world
+                .multibody_joints
+                .insert(body_handles[joint.parent_body], body_handles[bi], data, true)
+                .ok_or_else(|| SimError::Physics(format!("rapier refused joint {}", j.name)))?;
+        }
+
+        let root_link = world
+            .multibody_joints
+            .rigid_body_link(body_handles[0])
+            .copied()
+            .ok_or_else(|| SimError::Physics("robot has no joints".into()))?;
+        let multibody = root_link.multibody;
+        let link_ids = body_handles
+            .iter()
+            .map(|h| world.multibody_joints.rigid_body_link(*h).map(|l| l.id))
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| SimError::Physics("a body is not part of the multibody".into()))?;
+
+        let mut out = Self {
+            template,
+            world,
+            body_handles,
+            link_ids,
+            multibody,
+            ground,
+            foot_colliders,
+            other_colliders,
+            kp,
+            kd,
+            effort,
+            q_target_rad: state.q_rad.clone(),
+            torque_nm: vec![0.0; dof],
+            steps: 0,
+        };
+        out.set_state(state)?;
+        Ok(out)
+    }
+
+    /// Moves the robot to `state` (joint angles, root pose and all velocities).
+    fn set_state(&mut self, state: &RobotState) -> Result<()> {
+        let template = self.template.clone();
+        let bodies = &mut self.world.bodies;
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .ok_or_else(|| SimError::Physics("multibody vanished".into()))?;
+        mb.set_self_contacts_enabled(false);
+        let ndofs = mb.ndofs();
+        let mut disp = vec![0.0f32; ndofs];
+        let mut vel = vec![0.0f32; ndofs];
+        // Root: the free joint's 6 coordinates (3 linear, 3 angular, world frame).
+        let root = mb.root();
+        let root_assembly = root.assembly_id();
+        let current = convert::to_iso(root.local_to_world());
+        let dt = state.root_pose_world.translation.vector - current.translation.vector;
+        let dr = (state.root_pose_world.rotation * current.rotation.inverse()).scaled_axis();
+        for k in 0..3 {
+            disp[root_assembly + k] = dt[k] as f32;
+            disp[root_assembly + 3 + k] = dr[k] as f32;
+            vel[root_assembly + k] = state.root_linvel_world[k] as f32;
+            vel[root_assembly + 3 + k] = state.root_angvel_world[k] as f32;
+        }
+        for (dof, &bi) in template.dof_body.iter().enumerate() {
+            let link = mb.link(self.link_ids[bi]).ok_or_else(|| SimError::Physics("link vanished".into()))?;
+            let a = link.assembly_id();
+            disp[a] = state.q_rad[dof] as f32 - link.joint().coords()[3];
+            vel[a] = state.qd_rad_s[dof] as f32;
+        }
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().copy_from_slice(&vel);
+        mb.forward_kinematics(bodies, false);
+        mb.update_rigid_bodies(bodies, true);
+        Ok(())
+    }
+
+    pub fn template(&self) -> &Arc<RobotTemplate> {
+        &self.template
+    }
+
+    /// Sets the PD position targets (rad, policy order); they hold until changed.
+    pub fn set_targets(&mut self, q_target_rad: &[f64]) {
+        self.q_target_rad.copy_from_slice(q_target_rad);
+        let Some(mb) = self.world.multibody_joints.get_multibody_mut(self.multibody) else { return };
+        for (dof, &bi) in self.template.dof_body.iter().enumerate() {
+            if let Some(link) = mb.link_mut(self.link_ids[bi]) {
+                link.joint.data.set_motor_position(
+                    JointAxis::AngX,
+                    q_target_rad[dof] as f32,
+                    self.kp[dof] as f32,
+                    self.kd[dof] as f32,
+                );
+            }
+        }
+    }
+
+    /// Advances the physics by one step of [`PHYSICS_DT_S`].
+    pub fn step(&mut self) {
+        // The PD torque the motors apply this step (rapier does not report multibody motor impulses).
+        let (q, qd) = (self.q(), self.qd());
+        for j in 0..q.len() {
+            let tau = self.kp[j] * (self.q_target_rad[j] - q[j]) - self.kd[j] * qd[j];
+            self.torque_nm[j] = tau.clamp(-self.effort[j], self.effort[j]);
+        }
+        self.world.step();
+        self.steps += 1;
+    }
+
+    /// Number of physics steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn mb(&self) -> Option<&Multibody> {
+        self.world.multibody_joints.get_multibody(self.multibody)
+    }
+
+    /// Joint angles (rad, policy order).
+    pub fn q(&self) -> Vec<f64> {
+        let Some(mb) = self.mb() else { return vec![f64::NAN; self.template.dof_body.len()] };
+        self.template
+            .dof_body
+            .iter()
+            .map(|&bi| mb.link(self.link_ids[bi]).map_or(f64::NAN, |l| l.joint().coords()[3] as f64))
+            .collect()
+    }
+
+    /// Joint velocities (rad/s, policy order).
+    pub fn qd(&self) -> Vec<f64> {
+        let Some(mb) = self.mb() else { return vec![f64::NAN; self.template.dof_body.len()] };
+        self.template
+            .dof_body
+            .iter()
+            .map(|&bi| mb.link(self.link_ids[bi]).map_or(f64::NAN, |l| mb.joint_velocity(l)[0] as f64))
+            .collect()
+    }
+
+    /// PD torques applied during the last step (N·m, policy order, clamped to the effort limits).
+    pub fn torques_nm(&self) -> &[f64] {
+        &self.torque_nm
+    }
+
+    /// Current PD gains (after randomization).
+    pub fn gains(&self) -> (&[f64], &[f64]) {
+        (&self.kp, &self.kd)
+    }
+
+    /// Root pose in the world.
+    pub fn root_pose(&self) -> Isometry3<f64> {
+        convert::to_iso(self.world.bodies[self.body_handles[0]].position())
+    }
+
+    /// Root linear and angular velocity in the world frame.
+    pub fn root_velocity_world(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let rb = &self.world.bodies[self.body_handles[0]];
+        (convert::to_vec(&rb.linvel()), convert::to_vec(&rb.angvel()))
+    }
+
+    /// World pose of every model link (indexed like `robot.model.links`).
+    pub fn link_poses(&self) -> Vec<Isometry3<f64>> {
+        self.template
+            .link_body
+            .iter()
+            .map(|(b, in_body)| convert::to_iso(self.world.bodies[self.body_handles[*b]].position()) * in_body)
+            .collect()
+    }
+
+    /// World linear velocity of the origin of model link `link` (m/s).
+    pub fn link_velocity(&self, link: usize) -> Vector3<f64> {
+        let (b, in_body) = self.template.link_body[link];
+        let rb = &self.world.bodies[self.body_handles[b]];
+        let p = convert::to_iso(rb.position()) * nalgebra::Point3::from(in_body.translation.vector);
+        convert::to_vec(&rb.velocity_at_point(convert::vec3(&p.coords)))
+    }
+
+    /// Ground contact of the left and right foot.
+    pub fn foot_contacts(&self) -> [FootContact; 2] {
+        let dt = PHYSICS_DT_S;
+        self.foot_colliders.each_ref().map(|colliders| {
+            let mut c = FootContact::default();
+            for ch in colliders {
+                if let Some(pair) = self.world.narrow_phase.contact_pair(self.ground, *ch) {
+                    if pair.has_any_active_contact() {
+                        c.in_contact = true;
+                        c.force_n += pair.total_impulse_magnitude() as f64 / dt;
+                    }
+                }
+            }
+            c
+        })
+    }
+
+    /// True when any link other than the feet touches the ground.
+    pub fn non_foot_ground_contact(&self) -> bool {
+        self.other_colliders.iter().any(|ch| {
+            self.world.narrow_phase.contact_pair(self.ground, *ch).is_some_and(|p| p.has_any_active_contact())
+        })
+    }
+
+    /// True when every coordinate of the state is finite and within sane bounds.
+    pub fn is_finite(&self) -> bool {
+        let p = self.root_pose();
+        let (v, w) = self.root_velocity_world();
+        p.translation.vector.iter().all(|x| x.is_finite() && x.abs() < 1e4)
+            && p.rotation.coords.iter().all(|x| x.is_finite())
+            && v.iter().chain(w.iter()).all(|x| x.is_finite() && x.abs() < 1e3)
+            && self.q().iter().chain(self.qd().iter()).all(|x| x.is_finite() && x.abs() < 1e4)
+    }
+}

@@ -1,0 +1,93 @@
+//! Real robots in real rapier physics: kinematics agree, PD holds them up, random targets never blow up.
+
+use std::sync::Arc;
+
+use ictrl_robots::{DataDir, Robot, robot_names};
+use ictrl_sim::physics::{RobotState, RobotTemplate, RobotWorld, WorldParams};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn templates() -> Vec<Arc<RobotTemplate>> {
+    let data = DataDir::resolve(None).expect("data directory");
+    robot_names()
+        .into_iter()
+        .map(|n| Arc::new(RobotTemplate::new(Arc::new(Robot::load(&data, n).expect(n))).expect(n)))
+        .collect()
+}
+
+fn random_q(robot: &Robot, rng: &mut impl Rng) -> Vec<f64> {
+    robot.model.joints.iter().map(|j| rng.random_range(j.lower_rad..=j.upper_rad)).collect()
+}
+
+#[test]
+fn forward_kinematics_matches_rapier_link_poses() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for t in templates() {
+        let robot = &t.robot;
+        for _ in 0..5 {
+            let q = random_q(robot, &mut rng);
+            let root = Isometry3::from_parts(
+                Translation3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), 1.5),
+                UnitQuaternion::from_euler_angles(
+                    rng.random_range(-0.5..0.5),
+                    rng.random_range(-0.5..0.5),
+                    rng.random_range(-3.0..3.0),
+                ),
+            );
+            let world = RobotWorld::new(t.clone(), &RobotState::at_rest(root, q.clone()), &WorldParams::default())
+                .expect("world");
+            let fk = robot.model.forward_kinematics(&root, &q);
+            for (i, (a, b)) in fk.iter().zip(world.link_poses()).enumerate() {
+                let dp = (a.translation.vector - b.translation.vector).norm();
+                let dr = a.rotation.angle_to(&b.rotation);
+                assert!(dp < 1e-3 && dr < 1e-3, "{} link {}: {dp} m, {dr} rad", robot.name(), robot.model.links[i].name);
+            }
+            for (qa, qb) in q.iter().zip(world.q()) {
+                assert!((qa - qb).abs() < 1e-5, "{}: joint angle read back {qb} for {qa}", robot.name());
+            }
+        }
+    }
+}
+
+#[test]
+fn every_robot_stands_for_ten_seconds() {
+    for t in templates() {
+        let report = ictrl_sim::stand(&t, 10.0).expect("stand");
+        assert!(!report.fell, "{} fell: {report:?}", report.robot);
+        assert!(report.max_abs_joint_err_rad < 0.2, "{report:?}");
+    }
+}
+
+#[test]
+fn random_targets_for_ten_thousand_steps_stay_finite() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    for t in templates() {
+        let mut world = ictrl_sim::standing_world(&t).expect("world");
+        for step in 0..10_000 {
+            if step % 30 == 0 {
+                let q = random_q(&t.robot, &mut rng);
+                world.set_targets(&q);
+            }
+            world.step();
+            assert!(world.is_finite(), "{} not finite at step {step}", t.robot.name());
+            assert!(world.torques_nm().iter().all(|x| x.is_finite()));
+        }
+    }
+}
+
+#[test]
+fn feet_touch_the_ground_when_standing() {
+    for t in templates() {
+        let mut world = ictrl_sim::standing_world(&t).expect("world");
+        for _ in 0..60 {
+            world.step();
+        }
+        let contacts = world.foot_contacts();
+        assert!(contacts.iter().all(|c| c.in_contact), "{}: {contacts:?}", t.robot.name());
+        let weight = t.robot.model.total_mass_kg() * 9.81;
+        let total: f64 = contacts.iter().map(|c| c.force_n).sum();
+        assert!((total - weight).abs() < 0.3 * weight, "{}: feet carry {total} N of {weight} N", t.robot.name());
+        assert!(!world.non_foot_ground_contact(), "{}", t.robot.name());
+    }
+}
