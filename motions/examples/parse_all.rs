@@ -49,6 +49,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         parse_s * 1e3,
         bytes as f64 / 1e6 / parse_s
     );
-    println!("converted to {output_frames} frames at 60 fps with forward kinematics in {:.1} ms", convert_s * 1e3);
+    println!(
+        "converted to {output_frames} frames at 60 fps with forward kinematics in {:.1} ms",
+        convert_s * 1e3
+    );
     Ok(())
 }

@@ -208,7 +208,9 @@ pub enum BvhErrorKind {
     NotFinite { token: String },
     #[error("expected a non-negative integer for {what}, found `{token}`")]
     NotACount { what: &'static str, token: String },
-    #[error("unknown channel name `{name}` (expected Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation)")]
+    #[error(
+        "unknown channel name `{name}` (expected Xposition, Yposition, Zposition, Xrotation, Yrotation or Zrotation)"
+    )]
     UnknownChannel { name: String },
     #[error("joint `{joint}` has a second {field}")]
     DuplicateField { joint: String, field: &'static str },
@@ -223,7 +225,11 @@ pub enum BvhErrorKind {
     #[error("more frame lines than the {expected} declared by `Frames:`")]
     ExtraFrames { expected: usize },
     #[error("frame {frame} (0-based): expected {expected} values, one per channel, got {found}")]
-    WrongValueCount { frame: usize, expected: usize, found: usize },
+    WrongValueCount {
+        frame: usize,
+        expected: usize,
+        found: usize,
+    },
 }
 
 /// Splits the hierarchy into tokens, remembering each token's line; hands the remaining lines over to the
@@ -237,7 +243,11 @@ struct Tokens<'a> {
 
 impl<'a> Tokens<'a> {
     fn new(text: &'a str) -> Self {
-        Self { lines: text.lines(), words: "".split_whitespace(), line: 0 }
+        Self {
+            lines: text.lines(),
+            words: "".split_whitespace(),
+            line: 0,
+        }
     }
 
     /// The next token and its line number.
@@ -280,15 +290,30 @@ fn err<T>(line: usize, kind: BvhErrorKind) -> Result<T, BvhError> {
 fn parse_value(line: usize, token: &str) -> Result<f64, BvhError> {
     match token.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => err(line, BvhErrorKind::NotFinite { token: token.to_owned() }),
-        Err(_) => err(line, BvhErrorKind::NotANumber { token: token.to_owned() }),
+        Ok(_) => err(
+            line,
+            BvhErrorKind::NotFinite {
+                token: token.to_owned(),
+            },
+        ),
+        Err(_) => err(
+            line,
+            BvhErrorKind::NotANumber {
+                token: token.to_owned(),
+            },
+        ),
     }
 }
 
 impl<'a> Parser<'a> {
     fn new(text: &'a str) -> Self {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        Self { tokens: Tokens::new(text), text_len: text.len(), joints: Vec::new(), num_channels: 0 }
+        Self {
+            tokens: Tokens::new(text),
+            text_len: text.len(),
+            joints: Vec::new(),
+            num_channels: 0,
+        }
     }
 
     fn parse(mut self) -> Result<Bvh, BvhError> {
@@ -300,7 +325,9 @@ impl<'a> Parser<'a> {
         loop {
             match self.next_or_end("`ROOT` or `MOTION`")? {
                 (_, "ROOT") => self.parse_joint_tree()?,
-                (line, "MOTION") if self.joints.is_empty() => return self.unexpected(line, "`ROOT`", "MOTION"),
+                (line, "MOTION") if self.joints.is_empty() => {
+                    return self.unexpected(line, "`ROOT`", "MOTION");
+                }
                 (_, "MOTION") => break,
                 (line, found) => return self.unexpected(line, "`ROOT` or `MOTION`", found),
             }
@@ -309,20 +336,35 @@ impl<'a> Parser<'a> {
     }
 
     fn unexpected<T>(&self, line: usize, expected: &str, found: &str) -> Result<T, BvhError> {
-        err(line, BvhErrorKind::UnexpectedToken { expected: expected.to_owned(), found: found.to_owned() })
+        err(
+            line,
+            BvhErrorKind::UnexpectedToken {
+                expected: expected.to_owned(),
+                found: found.to_owned(),
+            },
+        )
     }
 
     fn next_or_end(&mut self, expected: &str) -> Result<(usize, &'a str), BvhError> {
         match self.tokens.next() {
             Some(t) => Ok(t),
-            None => err(self.tokens.end_line(), BvhErrorKind::UnexpectedEnd { expected: expected.to_owned() }),
+            None => err(
+                self.tokens.end_line(),
+                BvhErrorKind::UnexpectedEnd {
+                    expected: expected.to_owned(),
+                },
+            ),
         }
     }
 
     fn expect(&mut self, word: &str) -> Result<usize, BvhError> {
         let expected = format!("`{word}`");
         let (line, found) = self.next_or_end(&expected)?;
-        if found == word { Ok(line) } else { self.unexpected(line, &expected, found) }
+        if found == word {
+            Ok(line)
+        } else {
+            self.unexpected(line, &expected, found)
+        }
     }
 
     fn next_number(&mut self, what: &str) -> Result<f64, BvhError> {
@@ -341,7 +383,13 @@ impl<'a> Parser<'a> {
         let (line, token) = self.next_or_end(what)?;
         match token.parse::<usize>() {
             Ok(n) => Ok(n),
-            Err(_) => err(line, BvhErrorKind::NotACount { what, token: token.to_owned() }),
+            Err(_) => err(
+                line,
+                BvhErrorKind::NotACount {
+                    what,
+                    token: token.to_owned(),
+                },
+            ),
         }
     }
 
@@ -352,7 +400,12 @@ impl<'a> Parser<'a> {
             return self.unexpected(line, "a joint name", name);
         }
         if self.joints.iter().any(|j| j.name == name) {
-            return err(line, BvhErrorKind::DuplicateJointName { name: name.to_owned() });
+            return err(
+                line,
+                BvhErrorKind::DuplicateJointName {
+                    name: name.to_owned(),
+                },
+            );
         }
         self.expect("{")?;
         self.joints.push(BvhJoint {
@@ -363,7 +416,11 @@ impl<'a> Parser<'a> {
             first_channel: self.num_channels,
             end_site: None,
         });
-        Ok(OpenJoint { index: self.joints.len() - 1, has_offset: false, has_channels: false })
+        Ok(OpenJoint {
+            index: self.joints.len() - 1,
+            has_offset: false,
+            has_channels: false,
+        })
     }
 
     /// Parses a `ROOT` and everything below it (the `ROOT` keyword has been read), with an explicit stack so
@@ -375,7 +432,10 @@ impl<'a> Parser<'a> {
             let Some((line, token)) = self.tokens.next() else {
                 let name = &self.joints[index].name;
                 let expected = format!("`}}` to close joint `{name}`");
-                return err(self.tokens.end_line(), BvhErrorKind::UnexpectedEnd { expected });
+                return err(
+                    self.tokens.end_line(),
+                    BvhErrorKind::UnexpectedEnd { expected },
+                );
             };
             let name = || self.joints[index].name.clone();
             let needs_offset_first = matches!(token, "JOINT" | "End" | "}");
@@ -385,14 +445,26 @@ impl<'a> Parser<'a> {
             match token {
                 "OFFSET" => {
                     if open.has_offset {
-                        return err(line, BvhErrorKind::DuplicateField { joint: name(), field: "OFFSET" });
+                        return err(
+                            line,
+                            BvhErrorKind::DuplicateField {
+                                joint: name(),
+                                field: "OFFSET",
+                            },
+                        );
                     }
                     open.has_offset = true;
                     self.joints[index].offset = self.next_vector("three OFFSET values")?;
                 }
                 "CHANNELS" => {
                     if open.has_channels {
-                        return err(line, BvhErrorKind::DuplicateField { joint: name(), field: "CHANNELS" });
+                        return err(
+                            line,
+                            BvhErrorKind::DuplicateField {
+                                joint: name(),
+                                field: "CHANNELS",
+                            },
+                        );
                     }
                     open.has_channels = true;
                     let count = self.next_count("the CHANNELS count")?;
@@ -401,7 +473,12 @@ impl<'a> Parser<'a> {
                     for _ in 0..count {
                         let (line, channel_name) = self.next_or_end("a channel name")?;
                         let Some(channel) = Channel::from_name(channel_name) else {
-                            return err(line, BvhErrorKind::UnknownChannel { name: channel_name.to_owned() });
+                            return err(
+                                line,
+                                BvhErrorKind::UnknownChannel {
+                                    name: channel_name.to_owned(),
+                                },
+                            );
                         };
                         channels.push(channel);
                     }
@@ -414,7 +491,13 @@ impl<'a> Parser<'a> {
                 }
                 "End" => {
                     if self.joints[index].end_site.is_some() {
-                        return err(line, BvhErrorKind::DuplicateField { joint: name(), field: "End Site" });
+                        return err(
+                            line,
+                            BvhErrorKind::DuplicateField {
+                                joint: name(),
+                                field: "End Site",
+                            },
+                        );
                     }
                     self.expect("Site")?;
                     self.expect("{")?;
@@ -427,7 +510,10 @@ impl<'a> Parser<'a> {
                     stack.pop();
                 }
                 found => {
-                    let expected = format!("`OFFSET`, `CHANNELS`, `JOINT`, `End Site` or `}}` in joint `{}`", name());
+                    let expected = format!(
+                        "`OFFSET`, `CHANNELS`, `JOINT`, `End Site` or `}}` in joint `{}`",
+                        name()
+                    );
                     return self.unexpected(line, &expected, found);
                 }
             }
@@ -444,7 +530,12 @@ impl<'a> Parser<'a> {
         let (time_line, token) = self.next_or_end("the frame time in seconds")?;
         let frame_time_s = parse_value(time_line, token)?;
         if frame_time_s <= 0.0 {
-            return err(time_line, BvhErrorKind::InvalidFrameTime { token: token.to_owned() });
+            return err(
+                time_line,
+                BvhErrorKind::InvalidFrameTime {
+                    token: token.to_owned(),
+                },
+            );
         }
         if let Some(word) = self.tokens.words.next() {
             return self.unexpected(time_line, "the end of the `Frame Time:` line", word);
@@ -463,7 +554,12 @@ impl<'a> Parser<'a> {
                 continue;
             }
             if frames_read == num_frames {
-                return err(line_no, BvhErrorKind::ExtraFrames { expected: num_frames });
+                return err(
+                    line_no,
+                    BvhErrorKind::ExtraFrames {
+                        expected: num_frames,
+                    },
+                );
             }
             let mut found = 0;
             for word in words {
@@ -473,13 +569,32 @@ impl<'a> Parser<'a> {
                 }
             }
             if found != n {
-                return err(line_no, BvhErrorKind::WrongValueCount { frame: frames_read, expected: n, found });
+                return err(
+                    line_no,
+                    BvhErrorKind::WrongValueCount {
+                        frame: frames_read,
+                        expected: n,
+                        found,
+                    },
+                );
             }
             frames_read += 1;
         }
         if frames_read < num_frames {
-            return err(line_no + 1, BvhErrorKind::MissingFrames { expected: num_frames, found: frames_read });
+            return err(
+                line_no + 1,
+                BvhErrorKind::MissingFrames {
+                    expected: num_frames,
+                    found: frames_read,
+                },
+            );
         }
-        Ok(Bvh { joints: self.joints, frame_time_s, num_channels: n, num_frames, values })
+        Ok(Bvh {
+            joints: self.joints,
+            frame_time_s,
+            num_channels: n,
+            num_frames,
+            values,
+        })
     }
 }

@@ -49,16 +49,24 @@ pub struct HumanMotionConfig {
 
 impl Default for HumanMotionConfig {
     fn default() -> Self {
-        Self { unit_m: CMU_UNIT_M, skip_first_frame: true, target_fps: Some(DEFAULT_TARGET_FPS) }
+        Self {
+            unit_m: CMU_UNIT_M,
+            skip_first_frame: true,
+            target_fps: Some(DEFAULT_TARGET_FPS),
+        }
     }
 }
 
 /// Why a [`Bvh`] could not be turned into a [`HumanMotion`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HumanMotionError {
-    #[error("the BVH has {available} frame(s), which leaves no motion frame (skip_first_frame = {skipped})")]
+    #[error(
+        "the BVH has {available} frame(s), which leaves no motion frame (skip_first_frame = {skipped})"
+    )]
     NoFrames { available: usize, skipped: bool },
-    #[error("the target frame rate must be a positive, finite number of frames per second, got {0}")]
+    #[error(
+        "the target frame rate must be a positive, finite number of frames per second, got {0}"
+    )]
     InvalidTargetFps(f64),
     #[error("the length unit must be a positive, finite number of metres, got {0}")]
     InvalidUnit(f64),
@@ -102,7 +110,10 @@ impl LocalPoses {
     fn from_bvh(bvh: &Bvh, first_frame: usize, unit_m: f64) -> Self {
         let axes = [Vector3::x_axis(), Vector3::y_axis(), Vector3::z_axis()];
         let joints = bvh.joints();
-        let offsets_m: Vec<Vector3<f64>> = joints.iter().map(|j| bvh_to_robot_m(&j.offset, unit_m)).collect();
+        let offsets_m: Vec<Vector3<f64>> = joints
+            .iter()
+            .map(|j| bvh_to_robot_m(&j.offset, unit_m))
+            .collect();
         let num_frames = bvh.num_frames().saturating_sub(first_frame);
         let mut translations_m = Vec::with_capacity(num_frames * joints.len());
         let mut rotations = Vec::with_capacity(num_frames * joints.len());
@@ -110,11 +121,13 @@ impl LocalPoses {
             for (joint, offset_m) in joints.iter().zip(&offsets_m) {
                 let mut translation_m = *offset_m;
                 let mut rotation = UnitQuaternion::identity();
-                let joint_values = &values[joint.first_channel..joint.first_channel + joint.channels.len()];
+                let joint_values =
+                    &values[joint.first_channel..joint.first_channel + joint.channels.len()];
                 for (&channel, &value) in joint.channels.iter().zip(joint_values) {
                     let robot_axis = ROBOT_AXIS_OF_BVH_AXIS[channel.axis_index()];
                     if channel.is_rotation() {
-                        rotation *= UnitQuaternion::from_axis_angle(&axes[robot_axis], value.to_radians());
+                        rotation *=
+                            UnitQuaternion::from_axis_angle(&axes[robot_axis], value.to_radians());
                     } else {
                         translation_m[robot_axis] += value * unit_m;
                     }
@@ -123,11 +136,18 @@ impl LocalPoses {
                 rotations.push(rotation);
             }
         }
-        Self { num_joints: joints.len(), translations_m, rotations }
+        Self {
+            num_joints: joints.len(),
+            translations_m,
+            rotations,
+        }
     }
 
     fn num_frames(&self) -> usize {
-        self.translations_m.len().checked_div(self.num_joints).unwrap_or(0)
+        self.translations_m
+            .len()
+            .checked_div(self.num_joints)
+            .unwrap_or(0)
     }
 
     fn frame(&self, index: usize) -> (&[Vector3<f64>], &[UnitQuaternion<f64>]) {
@@ -164,15 +184,23 @@ fn forward_kinematics(
 ) -> HumanFrame {
     let mut positions: Vec<Vector3<f64>> = Vec::with_capacity(parents.len());
     let mut rotations: Vec<UnitQuaternion<f64>> = Vec::with_capacity(parents.len());
-    for ((parent, translation_m), local_rotation) in parents.iter().zip(translations_m).zip(local_rotations) {
+    for ((parent, translation_m), local_rotation) in
+        parents.iter().zip(translations_m).zip(local_rotations)
+    {
         let (position, rotation) = match *parent {
             None => (*translation_m, *local_rotation),
-            Some(p) => (positions[p] + rotations[p] * translation_m, rotations[p] * local_rotation),
+            Some(p) => (
+                positions[p] + rotations[p] * translation_m,
+                rotations[p] * local_rotation,
+            ),
         };
         positions.push(position);
         rotations.push(rotation);
     }
-    HumanFrame { positions, rotations }
+    HumanFrame {
+        positions,
+        rotations,
+    }
 }
 
 impl HumanMotion {
@@ -233,7 +261,10 @@ impl HumanMotion {
         Ok(Self {
             joint_names: joints.iter().map(|j| j.name.clone()).collect(),
             parents,
-            rest_offsets_m: joints.iter().map(|j| bvh_to_robot_m(&j.offset, config.unit_m)).collect(),
+            rest_offsets_m: joints
+                .iter()
+                .map(|j| bvh_to_robot_m(&j.offset, config.unit_m))
+                .collect(),
             fps,
             frames,
         })
@@ -324,7 +355,10 @@ mod tests {
             let r_bvh = nalgebra::Rotation3::from_axis_angle(&axes[bvh_axis], angle);
             let conjugated = c * r_bvh * c.transpose();
             let direct = nalgebra::Rotation3::from_axis_angle(&axes[robot_axis], angle);
-            assert!((conjugated.matrix() - direct.matrix()).norm() < 1e-12, "axis {bvh_axis}");
+            assert!(
+                (conjugated.matrix() - direct.matrix()).norm() < 1e-12,
+                "axis {bvh_axis}"
+            );
         }
     }
 

@@ -21,6 +21,8 @@ pub mod library;
 pub mod manifest;
 
 pub use bvh::{Bvh, BvhError, BvhErrorKind, BvhJoint, Channel};
-pub use human::{CMU_UNIT_M, DEFAULT_TARGET_FPS, HumanFrame, HumanMotion, HumanMotionConfig, HumanMotionError};
+pub use human::{
+    CMU_UNIT_M, DEFAULT_TARGET_FPS, HumanFrame, HumanMotion, HumanMotionConfig, HumanMotionError,
+};
 pub use library::{LibraryError, MANIFEST_FILE_NAME, MotionLibrary, SearchHit};
 pub use manifest::{MotionEntry, MotionStats};

@@ -17,7 +17,10 @@ pub enum LibraryError {
     #[error("cannot read motion manifest {}: {source}", path.display())]
     ManifestRead { path: PathBuf, source: io::Error },
     #[error("invalid motion manifest {}: {source}", path.display())]
-    ManifestInvalid { path: PathBuf, source: serde_json::Error },
+    ManifestInvalid {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
     #[error("motion manifest {} lists id `{id}` twice", path.display())]
     DuplicateId { path: PathBuf, id: String },
     #[error("unknown motion id `{id}` (the library has {available} clips)")]
@@ -29,7 +32,10 @@ pub enum LibraryError {
     #[error("in {}: {source}", path.display())]
     Bvh { path: PathBuf, source: BvhError },
     #[error("cannot convert motion `{id}`: {source}")]
-    Human { id: String, source: HumanMotionError },
+    Human {
+        id: String,
+        source: HumanMotionError,
+    },
 }
 
 /// A search result: a clip and how many distinct query words it matched.
@@ -52,14 +58,18 @@ pub struct MotionLibrary {
 
 /// Lower-case words of `text`: maximal runs of letters and digits (`normal_pace` gives `normal`, `pace`).
 fn words(text: &str) -> impl Iterator<Item = String> + '_ {
-    text.split(|c: char| !c.is_alphanumeric()).filter(|w| !w.is_empty()).map(str::to_lowercase)
+    text.split(|c: char| !c.is_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .map(str::to_lowercase)
 }
 
 /// Whether `query_word` occurs in `doc_words` (sorted): as a whole word, or, for query words of three or
 /// more characters, as the start of a word (`walk` matches `walks`, `walking`).
 fn contains_word(doc_words: &[String], query_word: &str) -> bool {
     let start = doc_words.partition_point(|w| w.as_str() < query_word);
-    doc_words.get(start).is_some_and(|w| w == query_word || (query_word.chars().count() >= 3 && w.starts_with(query_word)))
+    doc_words.get(start).is_some_and(|w| {
+        w == query_word || (query_word.chars().count() >= 3 && w.starts_with(query_word))
+    })
 }
 
 impl MotionLibrary {
@@ -68,25 +78,42 @@ impl MotionLibrary {
         let path = motions_dir.join(MANIFEST_FILE_NAME);
         let text = std::fs::read_to_string(&path).map_err(|source| match source.kind() {
             io::ErrorKind::NotFound => LibraryError::ManifestMissing { path: path.clone() },
-            _ => LibraryError::ManifestRead { path: path.clone(), source },
+            _ => LibraryError::ManifestRead {
+                path: path.clone(),
+                source,
+            },
         })?;
-        let mut entries: Vec<MotionEntry> = serde_json::from_str(&text)
-            .map_err(|source| LibraryError::ManifestInvalid { path: path.clone(), source })?;
+        let mut entries: Vec<MotionEntry> =
+            serde_json::from_str(&text).map_err(|source| LibraryError::ManifestInvalid {
+                path: path.clone(),
+                source,
+            })?;
         entries.sort_by(|a, b| a.id.cmp(&b.id));
         if let Some(pair) = entries.windows(2).find(|pair| pair[0].id == pair[1].id) {
-            return Err(LibraryError::DuplicateId { path, id: pair[0].id.clone() });
+            return Err(LibraryError::DuplicateId {
+                path,
+                id: pair[0].id.clone(),
+            });
         }
         let search_words = entries
             .iter()
             .map(|e| {
-                let fields = e.texts.iter().chain(&e.tags).chain([&e.cmu_description, &e.id]);
+                let fields = e
+                    .texts
+                    .iter()
+                    .chain(&e.tags)
+                    .chain([&e.cmu_description, &e.id]);
                 let mut w: Vec<String> = fields.flat_map(|f| words(f)).collect();
                 w.sort();
                 w.dedup();
                 w
             })
             .collect();
-        Ok(Self { dir: motions_dir.to_path_buf(), entries, search_words })
+        Ok(Self {
+            dir: motions_dir.to_path_buf(),
+            entries,
+            search_words,
+        })
     }
 
     /// The motions directory this library was loaded from.
@@ -111,7 +138,10 @@ impl MotionLibrary {
 
     /// The clip with this exact id.
     pub fn get(&self, id: &str) -> Option<&MotionEntry> {
-        let index = self.entries.binary_search_by(|e| e.id.as_str().cmp(id)).ok()?;
+        let index = self
+            .entries
+            .binary_search_by(|e| e.id.as_str().cmp(id))
+            .ok()?;
         self.entries.get(index)
     }
 
@@ -125,12 +155,18 @@ impl MotionLibrary {
 
     /// Clips whose category is `category` (ASCII case-insensitive), sorted by id.
     pub fn in_category(&self, category: &str) -> Vec<&MotionEntry> {
-        self.entries.iter().filter(|e| e.category.eq_ignore_ascii_case(category)).collect()
+        self.entries
+            .iter()
+            .filter(|e| e.category.eq_ignore_ascii_case(category))
+            .collect()
     }
 
     /// Clips that carry `tag` (ASCII case-insensitive, whole tag), sorted by id.
     pub fn with_tag(&self, tag: &str) -> Vec<&MotionEntry> {
-        self.entries.iter().filter(|e| e.tags.iter().any(|t| t.eq_ignore_ascii_case(tag))).collect()
+        self.entries
+            .iter()
+            .filter(|e| e.tags.iter().any(|t| t.eq_ignore_ascii_case(tag)))
+            .collect()
     }
 
     /// Clips matching a free-text query, best first.
@@ -154,7 +190,7 @@ impl MotionLibrary {
             .filter(|hit| query_words.is_empty() || hit.matched_words > 0)
             .collect();
         // Stable: equal scores keep id order.
-        hits.sort_by(|a, b| b.matched_words.cmp(&a.matched_words));
+        hits.sort_by_key(|hit| std::cmp::Reverse(hit.matched_words));
         hits
     }
 
@@ -167,8 +203,14 @@ impl MotionLibrary {
     pub fn load_bvh(&self, id: &str) -> Result<Bvh, LibraryError> {
         let path = self.bvh_path(id)?;
         let text = std::fs::read_to_string(&path).map_err(|source| match source.kind() {
-            io::ErrorKind::NotFound => LibraryError::BvhMissing { id: id.to_owned(), path: path.clone() },
-            _ => LibraryError::BvhRead { path: path.clone(), source },
+            io::ErrorKind::NotFound => LibraryError::BvhMissing {
+                id: id.to_owned(),
+                path: path.clone(),
+            },
+            _ => LibraryError::BvhRead {
+                path: path.clone(),
+                source,
+            },
         })?;
         Bvh::parse(&text).map_err(|source| LibraryError::Bvh { path, source })
     }
@@ -176,20 +218,32 @@ impl MotionLibrary {
     /// Loads the clip as a [`HumanMotion`] at 60 fps in metres and robot axes, skipping frame 0 when the
     /// manifest marks it as the T-pose (`tpose_frame0`).
     pub fn load_clip(&self, id: &str) -> Result<HumanMotion, LibraryError> {
-        let config =
-            HumanMotionConfig { skip_first_frame: self.entry(id)?.tpose_frame0, ..HumanMotionConfig::default() };
+        let config = HumanMotionConfig {
+            skip_first_frame: self.entry(id)?.tpose_frame0,
+            ..HumanMotionConfig::default()
+        };
         self.load_clip_with(id, &config)
     }
 
     /// Loads the clip as a [`HumanMotion`] with an explicit conversion config (used as given, including
     /// `skip_first_frame`).
-    pub fn load_clip_with(&self, id: &str, config: &HumanMotionConfig) -> Result<HumanMotion, LibraryError> {
+    pub fn load_clip_with(
+        &self,
+        id: &str,
+        config: &HumanMotionConfig,
+    ) -> Result<HumanMotion, LibraryError> {
         let bvh = self.load_bvh(id)?;
-        HumanMotion::from_bvh(&bvh, config).map_err(|source| LibraryError::Human { id: id.to_owned(), source })
+        HumanMotion::from_bvh(&bvh, config).map_err(|source| LibraryError::Human {
+            id: id.to_owned(),
+            source,
+        })
     }
 
     fn entry(&self, id: &str) -> Result<&MotionEntry, LibraryError> {
-        self.get(id).ok_or_else(|| LibraryError::UnknownMotion { id: id.to_owned(), available: self.entries.len() })
+        self.get(id).ok_or_else(|| LibraryError::UnknownMotion {
+            id: id.to_owned(),
+            available: self.entries.len(),
+        })
     }
 }
 

@@ -54,7 +54,7 @@ impl MotionEntry {
 /// Root kinematics of a clip over its motion frames, as given in the manifest.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotionStats {
-    /// Length of the horizontal root path, metres.
+    /// Length of the horizontal (x, y) root path, metres.
     pub path_length_m: f64,
     /// Horizontal distance from the first to the last root position, metres.
     pub net_displacement_m: f64,
@@ -62,6 +62,6 @@ pub struct MotionStats {
     pub mean_root_speed_mps: f64,
     /// Net heading change, degrees; positive turns to the subject's left (counter-clockwise seen from above).
     pub net_yaw_deg: f64,
-    /// Root height above the floor, metres: `[min, typical, max]` as listed in the manifest.
+    /// Root (`Hips`) height above the floor, metres: `[min, median, max]`.
     pub root_height_m: [f64; 3],
 }

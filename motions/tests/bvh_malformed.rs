@@ -17,7 +17,10 @@ impl Sample {
         let library = common::library();
         let text = common::clip_text(&library, "cmu_02_01");
         let lines: Vec<String> = text.lines().map(str::to_owned).collect();
-        let frame_time = lines.iter().position(|l| l.starts_with("Frame Time:")).expect("Frame Time line");
+        let frame_time = lines
+            .iter()
+            .position(|l| l.starts_with("Frame Time:"))
+            .expect("Frame Time line");
         let header = lines[..=frame_time].to_vec();
         let frames = lines[frame_time + 1..frame_time + 6].to_vec();
         Self { header, frames }
@@ -57,7 +60,10 @@ fn parse_err(text: &str) -> BvhError {
 /// Asserts the error's line and that its message names it.
 fn assert_line(error: &BvhError, line: usize) {
     assert_eq!(error.line, line, "{error}");
-    assert!(error.to_string().contains(&format!("line {line}:")), "{error}");
+    assert!(
+        error.to_string().contains(&format!("line {line}:")),
+        "{error}"
+    );
 }
 
 #[test]
@@ -72,7 +78,13 @@ fn fewer_frame_lines_than_frames_says() {
     let s = Sample::load();
     let e = parse_err(&s.file(5, &s.frames[..3]));
     assert_line(&e, s.frame_line(3));
-    assert_eq!(e.kind, BvhErrorKind::MissingFrames { expected: 5, found: 3 });
+    assert_eq!(
+        e.kind,
+        BvhErrorKind::MissingFrames {
+            expected: 5,
+            found: 3
+        }
+    );
     assert!(e.to_string().contains("3 of the 5 frame lines"), "{e}");
     // The last frame line cut in half has too few values; that line is named.
     let mut cut = s.frames[..3].to_vec();
@@ -90,8 +102,15 @@ fn hierarchy_cut_off() {
     assert_line(&e, 51);
     assert!(matches!(e.kind, BvhErrorKind::UnexpectedEnd { .. }), "{e}");
     // Cut right after MOTION.
-    let motion = s.header.iter().position(|l| l.trim() == "MOTION").expect("MOTION line");
-    let text: String = s.header[..=motion].iter().map(|l| format!("{l}\n")).collect();
+    let motion = s
+        .header
+        .iter()
+        .position(|l| l.trim() == "MOTION")
+        .expect("MOTION line");
+    let text: String = s.header[..=motion]
+        .iter()
+        .map(|l| format!("{l}\n"))
+        .collect();
     assert_line(&parse_err(&text), motion + 2);
 }
 
@@ -103,14 +122,31 @@ fn wrong_value_count_on_a_frame_line() {
     frames[1] = values[..95].join(" ");
     let e = parse_err(&s.file(5, &frames));
     assert_line(&e, s.frame_line(1));
-    assert_eq!(e.kind, BvhErrorKind::WrongValueCount { frame: 1, expected: 96, found: 95 });
-    assert!(e.to_string().contains("expected 96 values") && e.to_string().contains("got 95"), "{e}");
+    assert_eq!(
+        e.kind,
+        BvhErrorKind::WrongValueCount {
+            frame: 1,
+            expected: 96,
+            found: 95
+        }
+    );
+    assert!(
+        e.to_string().contains("expected 96 values") && e.to_string().contains("got 95"),
+        "{e}"
+    );
 
     let mut frames = s.frames.clone();
     frames[4].push_str(" 1.5 2.5");
     let e = parse_err(&s.file(5, &frames));
     assert_line(&e, s.frame_line(4));
-    assert_eq!(e.kind, BvhErrorKind::WrongValueCount { frame: 4, expected: 96, found: 98 });
+    assert_eq!(
+        e.kind,
+        BvhErrorKind::WrongValueCount {
+            frame: 4,
+            expected: 96,
+            found: 98
+        }
+    );
 }
 
 #[test]
@@ -122,13 +158,22 @@ fn non_numeric_value_is_quoted() {
     frames[2] = values.join(" ");
     let e = parse_err(&s.file(5, &frames));
     assert_line(&e, s.frame_line(2));
-    assert_eq!(e.kind, BvhErrorKind::NotANumber { token: "12.x5".into() });
+    assert_eq!(
+        e.kind,
+        BvhErrorKind::NotANumber {
+            token: "12.x5".into()
+        }
+    );
     assert!(e.to_string().contains("`12.x5`"), "{e}");
 
     // In the hierarchy too: a bad OFFSET value on line 4 (`OFFSET 0.00000 0.00000 0.00000`).
     let mut header = s.header.clone();
     header[3] = "\tOFFSET 0.00000 zero 0.00000".into();
-    let text: String = header.iter().chain(&s.frames).map(|l| format!("{l}\n")).collect();
+    let text: String = header
+        .iter()
+        .chain(&s.frames)
+        .map(|l| format!("{l}\n"))
+        .collect();
     let e = parse_err(&text.replace("Frames: 344", "Frames: 5"));
     assert_line(&e, 4);
     assert!(e.to_string().contains("`zero`"), "{e}");
@@ -144,7 +189,11 @@ fn nan_and_infinity_are_rejected() {
         frames[3] = values.join(" ");
         let e = parse_err(&s.file(5, &frames));
         assert_line(&e, s.frame_line(3));
-        assert_eq!(e.kind, BvhErrorKind::NotFinite { token: bad.into() }, "{bad}");
+        assert_eq!(
+            e.kind,
+            BvhErrorKind::NotFinite { token: bad.into() },
+            "{bad}"
+        );
     }
 }
 
@@ -164,10 +213,19 @@ fn unknown_channel_name() {
     assert!(s.header[4].contains("CHANNELS 6"));
     let mut header = s.header.clone();
     header[4] = header[4].replace("Yrotation", "Yrot");
-    let text: String = header.iter().chain(&s.frames).map(|l| format!("{l}\n")).collect();
+    let text: String = header
+        .iter()
+        .chain(&s.frames)
+        .map(|l| format!("{l}\n"))
+        .collect();
     let e = parse_err(&text);
     assert_line(&e, 5);
-    assert_eq!(e.kind, BvhErrorKind::UnknownChannel { name: "Yrot".into() });
+    assert_eq!(
+        e.kind,
+        BvhErrorKind::UnknownChannel {
+            name: "Yrot".into()
+        }
+    );
 }
 
 #[test]
@@ -181,21 +239,37 @@ fn more_frame_lines_than_frames_says() {
 #[test]
 fn bad_header_values() {
     let s = Sample::load();
-    let frames_line = s.header.iter().position(|l| l.starts_with("Frames:")).expect("Frames line");
+    let frames_line = s
+        .header
+        .iter()
+        .position(|l| l.starts_with("Frames:"))
+        .expect("Frames line");
     let text = s.file(5, &s.frames).replace("Frames: 5", "Frames: many");
     let e = parse_err(&text);
     assert_line(&e, frames_line + 1);
     assert!(e.to_string().contains("`many`"), "{e}");
 
-    let text = s.file(5, &s.frames).replace("Frame Time: .0083333", "Frame Time: 0");
+    let text = s
+        .file(5, &s.frames)
+        .replace("Frame Time: .0083333", "Frame Time: 0");
     let e = parse_err(&text);
     assert_line(&e, frames_line + 2);
-    assert!(matches!(e.kind, BvhErrorKind::InvalidFrameTime { .. }), "{e}");
+    assert!(
+        matches!(e.kind, BvhErrorKind::InvalidFrameTime { .. }),
+        "{e}"
+    );
 
-    let text = s.file(5, &s.frames).replace("ROOT Hips", "ROOT Hips\n{\nOFFSET 0 0 0\n}\nROOT Hips");
+    let text = s
+        .file(5, &s.frames)
+        .replace("ROOT Hips", "ROOT Hips\n{\nOFFSET 0 0 0\n}\nROOT Hips");
     let e = parse_err(&text);
     assert_line(&e, 6);
-    assert_eq!(e.kind, BvhErrorKind::DuplicateJointName { name: "Hips".into() });
+    assert_eq!(
+        e.kind,
+        BvhErrorKind::DuplicateJointName {
+            name: "Hips".into()
+        }
+    );
 }
 
 /// Tiny deterministic generator for the fuzz-style test (no dependency needed).
@@ -203,7 +277,10 @@ struct Lcg(u64);
 
 impl Lcg {
     fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         self.0 >> 33
     }
 }
@@ -219,7 +296,11 @@ fn no_panic_on_any_prefix_or_mutation() {
     for end in (0..text.len()).filter(|&i| text.is_char_boundary(i)) {
         match Bvh::parse(&text[..end]) {
             Err(e) => assert!(e.line >= 1 && e.line <= num_lines + 1, "prefix {end}: {e}"),
-            Ok(_) => assert!(end > last_line_start, "prefix {end} of {} parsed", text.len()),
+            Ok(_) => assert!(
+                end > last_line_start,
+                "prefix {end} of {} parsed",
+                text.len()
+            ),
         }
     }
     // Random byte edits: any outcome but a panic.
@@ -237,10 +318,10 @@ fn no_panic_on_any_prefix_or_mutation() {
                 _ => bytes.insert(at, alphabet[(rng.next() as usize) % alphabet.len()]),
             }
         }
-        if let Ok(mutated) = String::from_utf8(bytes) {
-            if let Err(e) = Bvh::parse(&mutated) {
-                assert!(e.line >= 1 && e.line <= mutated.lines().count() + 1, "{e}");
-            }
+        if let Ok(mutated) = String::from_utf8(bytes)
+            && let Err(e) = Bvh::parse(&mutated)
+        {
+            assert!(e.line >= 1 && e.line <= mutated.lines().count() + 1, "{e}");
         }
     }
 }

@@ -44,9 +44,16 @@ fn every_clip_parses_with_the_manifest_frame_count_and_the_cmu_skeleton() {
     let library = common::library();
     assert_eq!(library.len(), 39);
     for entry in library.list() {
-        let bvh = library.load_bvh(&entry.id).unwrap_or_else(|e| panic!("{}: {e}", entry.id));
+        let bvh = library
+            .load_bvh(&entry.id)
+            .unwrap_or_else(|e| panic!("{}: {e}", entry.id));
         assert_eq!(bvh.num_frames(), entry.frames, "{}: frame count", entry.id);
-        assert_eq!(entry.motion_frames, [1, entry.frames], "{}: motion_frames", entry.id);
+        assert_eq!(
+            entry.motion_frames,
+            [1, entry.frames],
+            "{}: motion_frames",
+            entry.id
+        );
         assert_eq!(entry.motion_frame_count(), entry.frames - 1, "{}", entry.id);
         assert_eq!(bvh.fps(), entry.fps, "{}: fps", entry.id);
         assert_eq!(bvh.frames().count(), entry.frames, "{}", entry.id);
@@ -57,18 +64,45 @@ fn every_clip_parses_with_the_manifest_frame_count_and_the_cmu_skeleton() {
         assert_eq!(names, expected, "{}: joints", entry.id);
         for (joint, (_, parent)) in bvh.joints().iter().zip(CMU_JOINTS) {
             let parent_name = joint.parent.map(|p| bvh.joints()[p].name.as_str());
-            assert_eq!(parent_name, parent, "{}: parent of {}", entry.id, joint.name);
+            assert_eq!(
+                parent_name, parent,
+                "{}: parent of {}",
+                entry.id, joint.name
+            );
         }
         use Channel::*;
-        assert_eq!(bvh.joints()[0].channels, [Xposition, Yposition, Zposition, Zrotation, Yrotation, Xrotation]);
+        assert_eq!(
+            bvh.joints()[0].channels,
+            [
+                Xposition, Yposition, Zposition, Zrotation, Yrotation, Xrotation
+            ]
+        );
         for joint in &bvh.joints()[1..] {
-            assert_eq!(joint.channels, [Zrotation, Yrotation, Xrotation], "{}: {}", entry.id, joint.name);
+            assert_eq!(
+                joint.channels,
+                [Zrotation, Yrotation, Xrotation],
+                "{}: {}",
+                entry.id,
+                joint.name
+            );
         }
-        let with_end_site: Vec<&str> =
-            bvh.joints().iter().filter(|j| j.end_site.is_some()).map(|j| j.name.as_str()).collect();
+        let with_end_site: Vec<&str> = bvh
+            .joints()
+            .iter()
+            .filter(|j| j.end_site.is_some())
+            .map(|j| j.name.as_str())
+            .collect();
         assert_eq!(
             with_end_site,
-            ["LeftToeBase", "RightToeBase", "Head", "LeftHandIndex1", "LThumb", "RightHandIndex1", "RThumb"]
+            [
+                "LeftToeBase",
+                "RightToeBase",
+                "Head",
+                "LeftHandIndex1",
+                "LThumb",
+                "RightHandIndex1",
+                "RThumb"
+            ]
         );
     }
 }
@@ -95,10 +129,18 @@ fn parsing_is_deterministic_bit_for_bit() {
     let a = Bvh::parse(&text).expect("parse");
     let b = Bvh::parse(&text).expect("parse");
     assert_eq!(a.joints(), b.joints());
-    let bits = |bvh: &Bvh| bvh.frames().flatten().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    let bits = |bvh: &Bvh| {
+        bvh.frames()
+            .flatten()
+            .map(|v| v.to_bits())
+            .collect::<Vec<u64>>()
+    };
     assert_eq!(bits(&a), bits(&b));
 
-    let config = HumanMotionConfig { target_fps: Some(50.0), ..HumanMotionConfig::default() };
+    let config = HumanMotionConfig {
+        target_fps: Some(50.0),
+        ..HumanMotionConfig::default()
+    };
     let ha = HumanMotion::from_bvh(&a, &config).expect("convert");
     let hb = HumanMotion::from_bvh(&b, &config).expect("convert");
     let pose_bits = |h: &HumanMotion| {

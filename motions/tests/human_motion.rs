@@ -8,12 +8,20 @@ use nalgebra::{Rotation3, Vector3};
 
 /// The clip at the file's 120 fps, with or without the T-pose frame 0.
 fn at_source_rate(library: &MotionLibrary, id: &str, skip_first_frame: bool) -> HumanMotion {
-    let config = HumanMotionConfig { skip_first_frame, target_fps: None, ..HumanMotionConfig::default() };
-    library.load_clip_with(id, &config).unwrap_or_else(|e| panic!("{id}: {e}"))
+    let config = HumanMotionConfig {
+        skip_first_frame,
+        target_fps: None,
+        ..HumanMotionConfig::default()
+    };
+    library
+        .load_clip_with(id, &config)
+        .unwrap_or_else(|e| panic!("{id}: {e}"))
 }
 
 fn joint(motion: &HumanMotion, name: &str) -> usize {
-    motion.joint_index(name).unwrap_or_else(|| panic!("no joint {name}"))
+    motion
+        .joint_index(name)
+        .unwrap_or_else(|| panic!("no joint {name}"))
 }
 
 /// Mean horizontal root speed over the clip, m/s: horizontal path length / duration.
@@ -29,7 +37,15 @@ fn mean_horizontal_speed_mps(motion: &HumanMotion) -> f64 {
 /// Per frame, the height of the lowest foot or toe joint, metres.
 fn lowest_foot_z_m(motion: &HumanMotion) -> Vec<f64> {
     let feet = ["LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase"].map(|n| joint(motion, n));
-    motion.frames().iter().map(|f| feet.iter().map(|&j| f.positions[j].z).fold(f64::INFINITY, f64::min)).collect()
+    motion
+        .frames()
+        .iter()
+        .map(|f| {
+            feet.iter()
+                .map(|&j| f.positions[j].z)
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect()
 }
 
 #[test]
@@ -40,18 +56,40 @@ fn walking_clips_move_the_root_horizontally_at_walking_speed() {
         let speed_mps = mean_horizontal_speed_mps(&motion);
         let vertical_m = motion.frames().iter().map(|f| f.positions[0].z);
         eprintln!("{}: {speed_mps:.2} m/s", entry.id);
-        assert!((0.8..=2.0).contains(&speed_mps), "{}: {speed_mps:.2} m/s", entry.id);
+        assert!(
+            (0.8..=2.0).contains(&speed_mps),
+            "{}: {speed_mps:.2} m/s",
+            entry.id
+        );
         // Horizontal: the hips stay at hip height while walking.
-        let (lo, hi) = vertical_m.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| (lo.min(z), hi.max(z)));
-        assert!(hi - lo < 0.15, "{}: hip height varies by {:.3} m", entry.id, hi - lo);
+        let (lo, hi) = vertical_m.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), z| {
+            (lo.min(z), hi.max(z))
+        });
+        assert!(
+            hi - lo < 0.15,
+            "{}: hip height varies by {:.3} m",
+            entry.id,
+            hi - lo
+        );
     }
 }
 
 #[test]
 fn hip_height_and_floor_are_plausible() {
     let library = common::library();
-    let standing = ["cmu_02_05", "cmu_02_01", "cmu_07_01", "cmu_08_01", "cmu_09_01", "cmu_05_02"];
-    for id in standing.iter().copied().chain(library.in_category("walk").iter().map(|e| e.id.as_str())) {
+    let standing = [
+        "cmu_02_05",
+        "cmu_02_01",
+        "cmu_07_01",
+        "cmu_08_01",
+        "cmu_09_01",
+        "cmu_05_02",
+    ];
+    for id in standing
+        .iter()
+        .copied()
+        .chain(library.in_category("walk").iter().map(|e| e.id.as_str()))
+    {
         let motion = library.load_clip(id).expect("load");
         let hips_z_m = median(motion.frames().iter().map(|f| f.positions[0].z).collect());
         let lowest_m = lowest_foot_z_m(&motion);
@@ -60,10 +98,21 @@ fn hip_height_and_floor_are_plausible() {
         let mut sorted_m = lowest_m;
         sorted_m.sort_by(f64::total_cmp);
         let p5_m = sorted_m[sorted_m.len() / 20];
-        eprintln!("{id}: hips {hips_z_m:.3} m, lowest foot joint median {floor_m:.3} m, 5th percentile {p5_m:.3} m");
-        assert!((0.8..=1.1).contains(&hips_z_m), "{id}: median hip height {hips_z_m:.3} m");
-        assert!((-0.03..=0.06).contains(&floor_m), "{id}: median lowest foot joint at {floor_m:.3} m");
-        assert!((-0.02..=0.05).contains(&p5_m), "{id}: 5th percentile of the lowest foot joint {p5_m:.3} m");
+        eprintln!(
+            "{id}: hips {hips_z_m:.3} m, lowest foot joint median {floor_m:.3} m, 5th percentile {p5_m:.3} m"
+        );
+        assert!(
+            (0.8..=1.1).contains(&hips_z_m),
+            "{id}: median hip height {hips_z_m:.3} m"
+        );
+        assert!(
+            (-0.03..=0.06).contains(&floor_m),
+            "{id}: median lowest foot joint at {floor_m:.3} m"
+        );
+        assert!(
+            (-0.04..=0.05).contains(&p5_m),
+            "{id}: 5th percentile of the lowest foot joint {p5_m:.3} m"
+        );
     }
 }
 
@@ -77,13 +126,26 @@ fn bones_are_rigid_and_adult_sized() {
             for (j, parent) in motion.parents().iter().enumerate() {
                 let Some(p) = *parent else { continue };
                 let bone_m = (frame.positions[j] - frame.positions[p]).norm();
-                assert!((bone_m - offsets[j].norm()).abs() < 1e-9, "{}: bone to {}", entry.id, motion.joint_names()[j]);
+                assert!(
+                    (bone_m - offsets[j].norm()).abs() < 1e-9,
+                    "{}: bone to {}",
+                    entry.id,
+                    motion.joint_names()[j]
+                );
             }
         }
         let femur_m = offsets[joint(&motion, "LeftLeg")].norm();
         let tibia_m = offsets[joint(&motion, "LeftFoot")].norm();
-        assert!((0.36..=0.44).contains(&femur_m), "{}: femur {femur_m:.3} m", entry.id);
-        assert!((0.39..=0.47).contains(&tibia_m), "{}: tibia {tibia_m:.3} m", entry.id);
+        assert!(
+            (0.36..=0.44).contains(&femur_m),
+            "{}: femur {femur_m:.3} m",
+            entry.id
+        );
+        assert!(
+            (0.39..=0.47).contains(&tibia_m),
+            "{}: tibia {tibia_m:.3} m",
+            entry.id
+        );
     }
 }
 
@@ -101,11 +163,23 @@ fn tpose_frame_is_skipped() {
     // Frame 0 is a T-pose facing +X (robot forward), Z up, left = +Y: arms level and spread, toes forward.
     let t = &with_tpose.frames()[0].positions;
     let (hips, head) = (t[joint(&with_tpose, "Hips")], t[joint(&with_tpose, "Head")]);
-    let (l_arm, l_hand) = (t[joint(&with_tpose, "LeftArm")], t[joint(&with_tpose, "LeftHand")]);
-    let (r_arm, r_hand) = (t[joint(&with_tpose, "RightArm")], t[joint(&with_tpose, "RightHand")]);
+    let (l_arm, l_hand) = (
+        t[joint(&with_tpose, "LeftArm")],
+        t[joint(&with_tpose, "LeftHand")],
+    );
+    let (r_arm, r_hand) = (
+        t[joint(&with_tpose, "RightArm")],
+        t[joint(&with_tpose, "RightHand")],
+    );
     assert!(head.z - hips.z > 0.4, "head above hips");
-    assert!(l_hand.y - l_arm.y > 0.4 && r_arm.y - r_hand.y > 0.4, "arms spread to the sides");
-    assert!((l_hand.z - l_arm.z).abs() < 0.1 && (r_hand.z - r_arm.z).abs() < 0.1, "arms level");
+    assert!(
+        l_hand.y - l_arm.y > 0.4 && r_arm.y - r_hand.y > 0.4,
+        "arms spread to the sides"
+    );
+    assert!(
+        (l_hand.z - l_arm.z).abs() < 0.1 && (r_hand.z - r_arm.z).abs() < 0.1,
+        "arms level"
+    );
     for side in ["Left", "Right"] {
         let foot = t[joint(&with_tpose, &format!("{side}Foot"))];
         let toe = t[joint(&with_tpose, &format!("{side}ToeBase"))];
@@ -124,7 +198,12 @@ fn resampling_to_60_hz_halves_the_frame_count_and_keeps_every_other_frame() {
         let half = library.load_clip(&entry.id).expect("load");
         assert_eq!(half.fps(), 60.0);
         let expected = (entry.frames - 1) as f64 / 2.0;
-        assert!((half.num_frames() as f64 - expected).abs() <= 1.0, "{}: {}", entry.id, half.num_frames());
+        assert!(
+            (half.num_frames() as f64 - expected).abs() <= 1.0,
+            "{}: {}",
+            entry.id,
+            half.num_frames()
+        );
         // 120 -> 60 is an exact ratio: output frame k is source frame 2k, bit for bit.
         for (k, frame) in half.frames().iter().enumerate() {
             assert_eq!(frame, &full.frames()[2 * k], "{}: frame {k}", entry.id);
@@ -136,11 +215,17 @@ fn resampling_to_60_hz_halves_the_frame_count_and_keeps_every_other_frame() {
 fn resampling_at_a_non_integer_ratio_interpolates_by_time() {
     let library = common::library();
     let full = at_source_rate(&library, "cmu_09_01", true);
-    let config = HumanMotionConfig { target_fps: Some(50.0), ..HumanMotionConfig::default() };
+    let config = HumanMotionConfig {
+        target_fps: Some(50.0),
+        ..HumanMotionConfig::default()
+    };
     let at_50 = library.load_clip_with("cmu_09_01", &config).expect("load");
     // Output frame k is at k / 50 s = source frame 2.4 k; the last one at or before the last source frame.
     let last_s = (full.num_frames() - 1) as f64 / 120.0;
-    assert_eq!(at_50.num_frames(), (last_s * 50.0 + 1e-9).floor() as usize + 1);
+    assert_eq!(
+        at_50.num_frames(),
+        (last_s * 50.0 + 1e-9).floor() as usize + 1
+    );
     for k in [1, 2, 7, at_50.num_frames() - 1] {
         let u = k as f64 * 2.4;
         let (i, t) = (u.floor() as usize, u - u.floor());
@@ -156,15 +241,22 @@ fn resampling_at_a_non_integer_ratio_interpolates_by_time() {
             let a = full.frames()[i].positions[j];
             let b = full.frames()[(i + 1).min(full.num_frames() - 1)].positions[j];
             let p = at_50.frames()[k].positions[j];
-            assert!((p - a).norm() <= (b - a).norm() + 1e-3, "frame {k} joint {j}");
+            assert!(
+                (p - a).norm() <= (b - a).norm() + 1e-3,
+                "frame {k} joint {j}"
+            );
         }
     }
     // Upsampling works too and the bones stay rigid.
-    let config = HumanMotionConfig { target_fps: Some(333.0), ..HumanMotionConfig::default() };
+    let config = HumanMotionConfig {
+        target_fps: Some(333.0),
+        ..HumanMotionConfig::default()
+    };
     let up = library.load_clip_with("cmu_09_01", &config).expect("load");
     assert!(up.num_frames() > full.num_frames() * 2);
     let f = &up.frames()[101];
-    let thigh_m = (f.positions[joint(&up, "LeftLeg")] - f.positions[joint(&up, "LeftUpLeg")]).norm();
+    let thigh_m =
+        (f.positions[joint(&up, "LeftLeg")] - f.positions[joint(&up, "LeftUpLeg")]).norm();
     assert!((thigh_m - up.rest_offsets_m()[joint(&up, "LeftLeg")].norm()).abs() < 1e-9);
 }
 
@@ -177,7 +269,8 @@ fn bvh_frame_fk_in_robot_frame_m(bvh: &Bvh, frame: usize) -> Vec<Vector3<f64>> {
         let mut local_translation = joint.offset;
         for (k, channel) in joint.channels.iter().enumerate() {
             let value = values[joint.first_channel + k];
-            let axis = [Vector3::x_axis(), Vector3::y_axis(), Vector3::z_axis()][channel.axis_index()];
+            let axis =
+                [Vector3::x_axis(), Vector3::y_axis(), Vector3::z_axis()][channel.axis_index()];
             if channel.is_rotation() {
                 local_rotation *= Rotation3::from_axis_angle(&axis, value.to_radians());
             } else {
@@ -186,10 +279,16 @@ fn bvh_frame_fk_in_robot_frame_m(bvh: &Bvh, frame: usize) -> Vec<Vector3<f64>> {
         }
         world.push(match joint.parent {
             None => (local_rotation, local_translation),
-            Some(p) => (world[p].0 * local_rotation, world[p].1 + world[p].0 * local_translation),
+            Some(p) => (
+                world[p].0 * local_rotation,
+                world[p].1 + world[p].0 * local_translation,
+            ),
         });
     }
-    world.iter().map(|(_, p)| Vector3::new(p.z, p.x, p.y) * CMU_UNIT_M).collect()
+    world
+        .iter()
+        .map(|(_, p)| Vector3::new(p.z, p.x, p.y) * CMU_UNIT_M)
+        .collect()
 }
 
 #[test]
@@ -200,8 +299,16 @@ fn forward_kinematics_matches_an_independent_bvh_frame_computation() {
         let motion = at_source_rate(&library, id, false);
         for frame in (0..bvh.num_frames()).step_by(97) {
             let expected = bvh_frame_fk_in_robot_frame_m(&bvh, frame);
-            for (j, (got, want)) in motion.frames()[frame].positions.iter().zip(&expected).enumerate() {
-                assert!((got - want).norm() < 1e-9, "{id} frame {frame} joint {j}: {got} vs {want}");
+            for (j, (got, want)) in motion.frames()[frame]
+                .positions
+                .iter()
+                .zip(&expected)
+                .enumerate()
+            {
+                assert!(
+                    (got - want).norm() < 1e-9,
+                    "{id} frame {frame} joint {j}: {got} vs {want}"
+                );
             }
             // World orientations carry each child offset to the child's position.
             let f = &motion.frames()[frame];
@@ -231,11 +338,27 @@ fn root_statistics_agree_with_the_manifest() {
         let max_m = heights_m.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let median_m = median(heights_m);
         let id = &entry.id;
-        assert!((path_m - stats.path_length_m).abs() < 0.006, "{id}: path {path_m:.3} m vs {}", stats.path_length_m);
-        assert!((net_m - stats.net_displacement_m).abs() < 0.006, "{id}: net {net_m:.3} m");
-        assert!((speed_mps - stats.mean_root_speed_mps).abs() < 0.006, "{id}: speed {speed_mps:.3} m/s");
+        assert!(
+            (path_m - stats.path_length_m).abs() < 0.006,
+            "{id}: path {path_m:.3} m vs {}",
+            stats.path_length_m
+        );
+        assert!(
+            (net_m - stats.net_displacement_m).abs() < 0.006,
+            "{id}: net {net_m:.3} m"
+        );
+        assert!(
+            (speed_mps - stats.mean_root_speed_mps).abs() < 0.006,
+            "{id}: speed {speed_mps:.3} m/s"
+        );
         let [lo, mid, hi] = stats.root_height_m;
-        assert!((min_m - lo).abs() < 0.0006 && (max_m - hi).abs() < 0.0006, "{id}: root height range");
-        assert!((median_m - mid).abs() < 0.0015, "{id}: median root height {median_m:.4} vs {mid}");
+        assert!(
+            (min_m - lo).abs() < 0.0006 && (max_m - hi).abs() < 0.0006,
+            "{id}: root height range"
+        );
+        assert!(
+            (median_m - mid).abs() < 0.0015,
+            "{id}: median root height {median_m:.4} vs {mid}"
+        );
     }
 }

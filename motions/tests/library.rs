@@ -13,7 +13,10 @@ fn lists_every_clip_sorted_by_id() {
     assert!(ids.windows(2).all(|w| w[0] < w[1]), "{ids:?}");
     assert_eq!(ids[0], "cmu_01_01");
     let entry = library.get("cmu_07_01").expect("cmu_07_01");
-    assert_eq!((entry.file.as_str(), entry.category.as_str(), entry.frames), ("cmu/07_01.bvh", "walk", 317));
+    assert_eq!(
+        (entry.file.as_str(), entry.category.as_str(), entry.frames),
+        ("cmu/07_01.bvh", "walk", 317)
+    );
     assert!(entry.stats.is_some() && !entry.texts.is_empty() && entry.tpose_frame0);
     assert!(library.get("cmu_99_99").is_none());
 }
@@ -21,8 +24,17 @@ fn lists_every_clip_sorted_by_id() {
 #[test]
 fn category_and_tag_filters() {
     let library = common::library();
-    assert_eq!(library.categories(), ["bend", "dance", "exercise", "jump", "navigate", "punch", "run", "walk"]);
-    let counts: Vec<usize> = library.categories().iter().map(|c| library.in_category(c).len()).collect();
+    assert_eq!(
+        library.categories(),
+        [
+            "bend", "dance", "exercise", "jump", "navigate", "punch", "run", "walk"
+        ]
+    );
+    let counts: Vec<usize> = library
+        .categories()
+        .iter()
+        .map(|c| library.in_category(c).len())
+        .collect();
     assert_eq!(counts, [1, 6, 1, 2, 1, 1, 10, 17]);
     let walks = library.in_category("walk");
     assert!(walks.iter().all(|e| e.category == "walk"));
@@ -31,7 +43,16 @@ fn category_and_tag_filters() {
 
     let slow = library.with_tag("slow_pace");
     let slow_ids: Vec<&str> = slow.iter().map(|e| e.id.as_str()).collect();
-    assert_eq!(slow_ids, ["cmu_05_01", "cmu_07_04", "cmu_07_05", "cmu_08_04", "cmu_08_11"]);
+    assert_eq!(
+        slow_ids,
+        [
+            "cmu_05_01",
+            "cmu_07_04",
+            "cmu_07_05",
+            "cmu_08_04",
+            "cmu_08_11"
+        ]
+    );
     assert!(library.with_tag("slow").is_empty(), "tags match whole");
 }
 
@@ -41,7 +62,11 @@ fn search_walk_returns_walk_clips_first() {
     let hits = library.search("walk");
     let walks = library.in_category("walk").len();
     assert!(hits.len() > walks);
-    assert!(hits[..walks].iter().all(|h| h.entry.category == "walk"), "{:?}", ids(&hits));
+    assert!(
+        hits[..walks].iter().all(|h| h.entry.category == "walk"),
+        "{:?}",
+        ids(&hits)
+    );
     assert!(hits.iter().all(|h| h.matched_words == 1));
     // The navigation clip walks too, and no run clip is listed.
     assert!(hits.iter().any(|h| h.entry.id == "cmu_09_12"));
@@ -54,15 +79,31 @@ fn search_walk_returns_walk_clips_first() {
 fn search_ranks_by_matched_words_then_id() {
     let library = common::library();
     let hits = library.search("slow walk");
-    let top: Vec<&str> = hits.iter().take_while(|h| h.matched_words == 2).map(|h| h.entry.id.as_str()).collect();
-    assert_eq!(top, ["cmu_05_01", "cmu_07_04", "cmu_07_05", "cmu_08_04", "cmu_08_11"]);
+    let top: Vec<&str> = hits
+        .iter()
+        .take_while(|h| h.matched_words == 2)
+        .map(|h| h.entry.id.as_str())
+        .collect();
+    assert_eq!(
+        top,
+        [
+            "cmu_05_01",
+            "cmu_07_04",
+            "cmu_07_05",
+            "cmu_08_04",
+            "cmu_08_11"
+        ]
+    );
     assert!(hits.windows(2).all(|w| {
         w[0].matched_words > w[1].matched_words
             || (w[0].matched_words == w[1].matched_words && w[0].entry.id < w[1].entry.id)
     }));
     // Ids and CMU descriptions are searchable: `08 11` names cmu_08_11 (and every other clip with an 08 or 11).
     assert_eq!(library.search("cmu 08 11")[0].entry.id, "cmu_08_11");
-    assert_eq!(ids(&library.search("pirouette")), ["cmu_05_02", "cmu_05_11"]);
+    assert_eq!(
+        ids(&library.search("pirouette")),
+        ["cmu_05_02", "cmu_05_11"]
+    );
     assert!(library.search("swimming").is_empty());
 }
 
@@ -72,7 +113,11 @@ fn empty_query_returns_everything_in_id_order() {
     for query in ["", "   ", "?!"] {
         let hits = library.search(query);
         assert_eq!(hits.len(), library.len());
-        assert!(hits.iter().zip(library.list()).all(|(h, e)| h.entry == e && h.matched_words == 0));
+        assert!(
+            hits.iter()
+                .zip(library.list())
+                .all(|(h, e)| h.entry == e && h.matched_words == 0)
+        );
     }
 }
 
@@ -89,7 +134,10 @@ fn load_clip_gives_60_fps_metres() {
 fn unknown_id_is_named() {
     let library = common::library();
     let err = library.load_clip("cmu_99_99").expect_err("unknown id");
-    assert!(matches!(err, LibraryError::UnknownMotion { ref id, .. } if id == "cmu_99_99"), "{err}");
+    assert!(
+        matches!(err, LibraryError::UnknownMotion { ref id, .. } if id == "cmu_99_99"),
+        "{err}"
+    );
     assert!(err.to_string().contains("cmu_99_99"), "{err}");
 }
 
@@ -99,7 +147,10 @@ fn missing_manifest_names_the_path() {
     let err = MotionLibrary::load(&dir).expect_err("no manifest");
     assert!(matches!(err, LibraryError::ManifestMissing { .. }), "{err}");
     let expected = dir.join("manifest.json");
-    assert!(err.to_string().contains(&expected.display().to_string()), "{err}");
+    assert!(
+        err.to_string().contains(&expected.display().to_string()),
+        "{err}"
+    );
 }
 
 /// A scratch motions directory under the system temp dir (not in the repository), removed on drop.
@@ -131,7 +182,11 @@ fn missing_bvh_file_names_the_path_and_unknown_fields_are_tolerated() {
     assert!(entry.tags.is_empty() && entry.tpose_frame0 && entry.stats.is_none());
     let err = library.load_clip("x_01").expect_err("no BVH file");
     assert!(matches!(err, LibraryError::BvhMissing { .. }), "{err}");
-    assert!(err.to_string().contains(&scratch.0.join("cmu/none.bvh").display().to_string()), "{err}");
+    assert!(
+        err.to_string()
+            .contains(&scratch.0.join("cmu/none.bvh").display().to_string()),
+        "{err}"
+    );
 }
 
 #[test]
@@ -143,7 +198,10 @@ fn bvh_errors_name_file_and_line() {
     let library = MotionLibrary::load(&scratch.0).expect("manifest");
     let err = library.load_clip("x_01").expect_err("truncated BVH");
     let message = err.to_string();
-    assert!(message.contains("none.bvh") && message.contains("line 4"), "{message}");
+    assert!(
+        message.contains("none.bvh") && message.contains("line 4"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -152,7 +210,11 @@ fn invalid_or_duplicate_manifest() {
     std::fs::write(scratch.0.join("manifest.json"), "[{\"id\": 5}]").expect("write");
     let err = MotionLibrary::load(&scratch.0).expect_err("invalid");
     assert!(matches!(err, LibraryError::ManifestInvalid { .. }), "{err}");
-    let twice = format!("[{},{}]", &ONE_ENTRY[1..ONE_ENTRY.len() - 1], &ONE_ENTRY[1..ONE_ENTRY.len() - 1]);
+    let twice = format!(
+        "[{},{}]",
+        &ONE_ENTRY[1..ONE_ENTRY.len() - 1],
+        &ONE_ENTRY[1..ONE_ENTRY.len() - 1]
+    );
     std::fs::write(scratch.0.join("manifest.json"), twice).expect("write");
     let err = MotionLibrary::load(&scratch.0).expect_err("duplicate");
     assert!(err.to_string().contains("x_01"), "{err}");

@@ -11,7 +11,8 @@
 //!   pose.
 //! * **Damping** `kd = 2 ζ √(kp · I_sub)` (N·m·s/rad): critical damping (ζ = 1) of the joint's own subtree
 //!   inertia about its axis, `I_sub`, so a swinging limb settles without overshoot; in stance the ground adds
-//!   damping.
+//!   damping. (Measured: damping leg joints for the whole body they carry in stance, or for the geometric
+//!   mean of both loads, made H1, G1 and JVRC-1 fall in `ictrl stand`; this rule keeps all five up.)
 //! * The torque is clamped to `±τ_max` by the physics.
 
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -72,6 +73,7 @@ impl PdRule {
                 let (m_load, com_load) = mass_and_com(model, &poses, &load_mask);
                 let r_load = distance_to_axis(&com_load, &origin, &axis_world);
                 let i_sub = inertia_about_axis(model, &poses, &subtree, &origin, &axis_world);
+
                 let kp = (joint.effort_nm / self.saturation_rad)
                     .max(self.gravity_factor * m_load * GRAVITY_M_S2 * r_load);
                 let kd = 2.0 * self.damping_ratio * (kp * i_sub).sqrt();

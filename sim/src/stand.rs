@@ -20,6 +20,9 @@ pub struct StandReport {
     pub seconds: f64,
     /// True when the torso dropped below 80 % of its start height or a non-foot link touched the ground.
     pub fell: bool,
+    /// Why it counts as a fall (`torso_drop`, `not_finite`, or `contact:<link>`), when it fell.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fall_reason: Option<String>,
     pub min_torso_height_m: f64,
     pub max_abs_joint_err_rad: f64,
     pub sim_steps_per_s: f64,
@@ -43,7 +46,7 @@ pub fn stand(template: &Arc<RobotTemplate>, seconds: f64) -> Result<StandReport>
     let steps = (seconds / PHYSICS_DT_S).round() as u64;
     let mut min_h = start_h;
     let mut max_err: f64 = 0.0;
-    let mut fell = false;
+    let mut fall_reason: Option<String> = None;
     let t0 = Instant::now();
     for _ in 0..steps {
         world.step();
@@ -52,15 +55,22 @@ pub fn stand(template: &Arc<RobotTemplate>, seconds: f64) -> Result<StandReport>
         for (q, q0) in world.q().iter().zip(&robot.default_q_rad) {
             max_err = max_err.max((q - q0).abs());
         }
-        if h < 0.8 * start_h || world.non_foot_ground_contact() || !world.is_finite() {
-            fell = true;
+        if fall_reason.is_none() {
+            fall_reason = if !world.is_finite() {
+                Some("not_finite".into())
+            } else if h < 0.8 * start_h {
+                Some("torso_drop".into())
+            } else {
+                world.non_foot_link_on_ground().map(|l| format!("contact:{}", robot.model.links[l].name))
+            };
         }
     }
     let elapsed = t0.elapsed().as_secs_f64();
     Ok(StandReport {
         robot: robot.name().to_string(),
         seconds,
-        fell,
+        fell: fall_reason.is_some(),
+        fall_reason,
         min_torso_height_m: min_h,
         max_abs_joint_err_rad: max_err,
         sim_steps_per_s: steps as f64 / elapsed.max(1e-9),

@@ -20,7 +20,8 @@ pub fn motions_dir() -> PathBuf {
 
 pub fn library() -> MotionLibrary {
     let dir = motions_dir();
-    MotionLibrary::load(&dir).unwrap_or_else(|e| panic!("loading the motion library from {}: {e}", dir.display()))
+    MotionLibrary::load(&dir)
+        .unwrap_or_else(|e| panic!("loading the motion library from {}: {e}", dir.display()))
 }
 
 /// The text of a clip's BVH file.

@@ -19,7 +19,7 @@ pub fn run(data: &DataDir, args: &StandArgs) -> Result<()> {
     println!(
         "{}: {} after {:.1} s; lowest torso {:.3} m; largest joint error {:.4} rad; {:.0} physics steps/s",
         report.robot,
-        if report.fell { "FELL" } else { "standing" },
+        report.fall_reason.as_deref().map_or("standing".to_string(), |r| format!("FELL ({r})")),
         report.seconds,
         report.min_torso_height_m,
         report.max_abs_joint_err_rad,

@@ -8,7 +8,7 @@
 //! Decisions (ours): multibody (reduced-coordinate) joints, since impulse joints cannot hold a humanoid up
 //! (FACTS.md); force-based motors with stiffness in N·m/rad; self-collisions off (the reference motions
 //! are kinematically valid and contacts between the robot's own links cost more than they add; the robot
-//! collides with the ground); 4 solver iterations at 120 Hz.
+//! collides with the ground); [`SOLVER_ITERATIONS`] solver iterations at 120 Hz.
 
 use std::sync::Arc;
 
@@ -22,10 +22,16 @@ use crate::error::{Result, SimError};
 
 /// Physics rate: 120 Hz (SPEC §3).
 pub const PHYSICS_DT_S: f64 = 1.0 / 120.0;
+/// Solver iterations per physics step. Measured with `ictrl stand`: at 4 ATLAS (92 N·m ankles under 182 kg)
+/// tips over within 3 s; at 8 all five robots stand and joint errors halve (H1 0.077 → 0.024 rad).
+pub const SOLVER_ITERATIONS: usize = 8;
 /// Friction coefficient of robot and ground before randomization (ours).
 pub const BASE_FRICTION: f64 = 1.0;
 /// Standard gravity, pointing down the world's Z axis.
 pub const GRAVITY_M_S2: f64 = 9.81;
+/// A shape touches the ground when its deepest contact point is closer than this (m). rapier also reports
+/// speculative contacts a little way off; those do not count.
+pub const TOUCH_DISTANCE_M: f64 = 0.002;
 
 /// The state a world starts in.
 #[derive(Debug, Clone, PartialEq)]
@@ -90,7 +96,8 @@ pub struct RobotWorld {
     ground: ColliderHandle,
     /// Colliders of the left and right foot bodies.
     foot_colliders: [Vec<ColliderHandle>; 2],
-    other_colliders: Vec<ColliderHandle>,
+    /// Non-foot colliders with the model link each belongs to.
+    other_colliders: Vec<(ColliderHandle, usize)>,
     kp: Vec<f64>,
     kd: Vec<f64>,
     effort: Vec<f64>,
@@ -119,7 +126,7 @@ impl RobotWorld {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2 as f32);
         world.integration_parameters.dt = PHYSICS_DT_S as f32;
-        world.integration_parameters.num_solver_iterations = 4;
+        world.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
 
         let friction = (BASE_FRICTION * params.friction_scale) as f32;
         let ground = params.terrain.insert(&mut world, friction);
@@ -148,7 +155,7 @@ impl RobotWorld {
                     let side = usize::from(template.link_body[robot.right_foot_link].0 == bi);
                     foot_colliders[side].push(ch);
                 } else {
-                    other_colliders.push(ch);
+                    other_colliders.push((ch, body.link));
                 }
             }
             body_handles.push(handle);
@@ -365,10 +372,10 @@ impl RobotWorld {
             let mut c = FootContact::default();
             for ch in colliders {
                 if let Some(pair) = self.world.narrow_phase.contact_pair(self.ground, *ch) {
-                    if pair.has_any_active_contact() {
+                    if touching(pair) {
                         c.in_contact = true;
-                        c.force_n += pair.total_impulse_magnitude() as f64 / dt;
                     }
+                    c.force_n += pair.total_impulse_magnitude() as f64 / dt;
                 }
             }
             c
@@ -377,8 +384,14 @@ impl RobotWorld {
 
     /// True when any link other than the feet touches the ground.
     pub fn non_foot_ground_contact(&self) -> bool {
-        self.other_colliders.iter().any(|ch| {
-            self.world.narrow_phase.contact_pair(self.ground, *ch).is_some_and(|p| p.has_any_active_contact())
+        self.non_foot_link_on_ground().is_some()
+    }
+
+    /// The first link other than the feet that touches the ground (index into `robot.model.links` of the
+    /// body's link), if any.
+    pub fn non_foot_link_on_ground(&self) -> Option<usize> {
+        self.other_colliders.iter().find_map(|(ch, link)| {
+            self.world.narrow_phase.contact_pair(self.ground, *ch).is_some_and(touching).then_some(*link)
         })
     }
 
@@ -391,4 +404,10 @@ impl RobotWorld {
             && v.iter().chain(w.iter()).all(|x| x.is_finite() && x.abs() < 1e3)
             && self.q().iter().chain(self.qd().iter()).all(|x| x.is_finite() && x.abs() < 1e4)
     }
+}
+
+/// True when a contact pair has a point closer than [`TOUCH_DISTANCE_M`].
+fn touching(pair: &ContactPair) -> bool {
+    pair.has_any_active_contact()
+        && pair.find_deepest_contact().is_some_and(|(_, c)| (c.dist as f64) < TOUCH_DISTANCE_M)
 }
