@@ -35,6 +35,9 @@ pub const CMU_UNIT_M: f64 = 0.056444;
 /// The default output rate of [`HumanMotion`], frames per second.
 pub const DEFAULT_TARGET_FPS: f64 = 60.0;
 
+/// The most frames a [`HumanMotion`] may have (about 46 hours at 60 fps); more is a configuration mistake.
+pub const MAX_FRAMES: usize = 10_000_000;
+
 /// How to turn a [`Bvh`] into a [`HumanMotion`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct HumanMotionConfig {
@@ -70,6 +73,10 @@ pub enum HumanMotionError {
     InvalidTargetFps(f64),
     #[error("the length unit must be a positive, finite number of metres, got {0}")]
     InvalidUnit(f64),
+    #[error(
+        "resampling to {fps} fps would give {num_frames} frames, more than the limit of {MAX_FRAMES}"
+    )]
+    TooManyFrames { fps: f64, num_frames: f64 },
 }
 
 /// One frame of a [`HumanMotion`]: every joint's world pose, indexed like [`HumanMotion::joint_names`].
@@ -234,7 +241,11 @@ impl HumanMotion {
             num_source_frames
         } else {
             // 1e-9 frame of slack so that an exact end time is not lost to rounding.
-            (last_source as f64 / step + 1e-9).floor() as usize + 1
+            let num_frames = (last_source as f64 / step + 1e-9).floor() + 1.0;
+            if num_frames > MAX_FRAMES as f64 {
+                return Err(HumanMotionError::TooManyFrames { fps, num_frames });
+            }
+            num_frames as usize
         };
 
         let mut frames = Vec::with_capacity(num_frames);
@@ -360,6 +371,64 @@ mod tests {
                 "axis {bvh_axis}"
             );
         }
+    }
+
+    #[test]
+    fn absurd_target_rates_are_errors_not_panics() {
+        let text = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n}\n\
+                    MOTION\nFrames: 3\nFrame Time: 0.01\n0 0 0\n1 2 3\n2 4 6\n";
+        let bvh = Bvh::parse(text).expect("tiny BVH");
+        for fps in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let config = HumanMotionConfig {
+                target_fps: Some(fps),
+                ..HumanMotionConfig::default()
+            };
+            assert!(matches!(
+                HumanMotion::from_bvh(&bvh, &config),
+                Err(HumanMotionError::InvalidTargetFps(_))
+            ));
+        }
+        let config = HumanMotionConfig {
+            target_fps: Some(1e300),
+            ..HumanMotionConfig::default()
+        };
+        assert!(matches!(
+            HumanMotion::from_bvh(&bvh, &config),
+            Err(HumanMotionError::TooManyFrames { .. })
+        ));
+        // Two frames after the skip, 0.01 s apart: at 1 fps only the first, BVH (1, 2, 3), is kept.
+        let config = HumanMotionConfig {
+            target_fps: Some(1.0),
+            ..HumanMotionConfig::default()
+        };
+        let motion = HumanMotion::from_bvh(&bvh, &config).expect("1 fps");
+        assert_eq!(motion.num_frames(), 1);
+        assert_eq!(
+            motion.frames()[0].positions[0],
+            Vector3::new(3.0, 1.0, 2.0) * CMU_UNIT_M
+        );
+        let config = HumanMotionConfig {
+            skip_first_frame: false,
+            target_fps: None,
+            ..HumanMotionConfig::default()
+        };
+        let one = Bvh::parse(
+            &text
+                .replace("Frames: 3", "Frames: 1")
+                .replace("1 2 3\n2 4 6\n", ""),
+        )
+        .expect("1 frame");
+        assert_eq!(
+            HumanMotion::from_bvh(&one, &config)
+                .expect("no skip")
+                .num_frames(),
+            1
+        );
+        let skip = HumanMotionConfig::default();
+        assert!(matches!(
+            HumanMotion::from_bvh(&one, &skip),
+            Err(HumanMotionError::NoFrames { available: 1, .. })
+        ));
     }
 
     #[test]
