@@ -3,8 +3,10 @@
 //! | module | what |
 //! |---|---|
 //! | `physics/` | robot template (bodies, shapes, joints), one world per robot, terrain |
+//! | `env/` | the imitation environment: bounded residual, observations, rewards, DR, metrics |
 //! | `stand.rs` | the standing check and the physics benchmark |
 
+pub mod env;
 mod error;
 pub mod physics;
 mod stand;

@@ -104,6 +104,7 @@ pub struct RobotWorld {
     q_target_rad: Vec<f64>,
     torque_nm: Vec<f64>,
     steps: u64,
+    diverged: bool,
 }
 
 impl RobotWorld {
@@ -223,6 +224,7 @@ impl RobotWorld {
             q_target_rad: state.q_rad.clone(),
             torque_nm: vec![0.0; dof],
             steps: 0,
+            diverged: false,
         };
         out.set_state(state)?;
         Ok(out)
@@ -286,15 +288,25 @@ impl RobotWorld {
         }
     }
 
-    /// Advances the physics by one step of [`PHYSICS_DT_S`].
+    /// Advances the physics by one step of [`PHYSICS_DT_S`]. Once the state is no longer finite (or rapier
+    /// fails) the world is marked diverged and further steps do nothing; see [`Self::is_finite`].
     pub fn step(&mut self) {
+        if self.diverged || !self.is_finite() {
+            self.diverged = true;
+            return;
+        }
         // The PD torque the motors apply this step (rapier does not report multibody motor impulses).
         let (q, qd) = (self.q(), self.qd());
         for j in 0..q.len() {
             let tau = self.kp[j] * (self.q_target_rad[j] - q[j]) - self.kd[j] * qd[j];
             self.torque_nm[j] = tau.clamp(-self.effort[j], self.effort[j]);
         }
-        self.world.step();
+        // rapier asserts on non-finite intermediate values; a blown-up simulation must end the episode, not
+        // the process.
+        let world = &mut self.world;
+        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| world.step())).is_err() {
+            self.diverged = true;
+        }
         self.steps += 1;
     }
 
@@ -397,6 +409,9 @@ impl RobotWorld {
 
     /// True when every coordinate of the state is finite and within sane bounds.
     pub fn is_finite(&self) -> bool {
+        if self.diverged {
+            return false;
+        }
         let p = self.root_pose();
         let (v, w) = self.root_velocity_world();
         p.translation.vector.iter().all(|x| x.is_finite() && x.abs() < 1e4)

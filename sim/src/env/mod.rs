@@ -1,0 +1,23 @@
+//! The imitation environment (SPEC §3–§7, §9): bounded residual control, observations, rewards,
+//! termination, domain randomization, metrics and vectorised stepping.
+
+pub mod action;
+mod imitation;
+pub mod metrics;
+pub mod observation;
+pub mod randomization;
+pub mod rewards;
+mod track;
+mod vec_env;
+
+pub use action::{Delta, PAPER_DELTA_DEG, ResidualMap};
+pub use imitation::{
+    DoneReason, EnvConfig, ImitationEnv, Observation, PHYSICS_STEPS_PER_ACTION, StepInfo, StepOutput, Termination,
+    TerrainKind,
+};
+pub use metrics::{MetricsSummary, RolloutReport, StepErrors};
+pub use observation::ObsLayout;
+pub use randomization::Randomization;
+pub use rewards::{RewardConfig, RewardTerms};
+pub use track::{Track, TrackFrame, TrackInput, keypoint_links};
+pub use vec_env::VecEnv;

@@ -1,0 +1,183 @@
+//! The imitation environment on real robots: rewards, the bounded residual, randomization, determinism,
+//! divergence.
+
+use std::sync::Arc;
+
+use ictrl_robots::{DataDir, Robot};
+use ictrl_sim::env::rewards::{self, ExpTerm};
+use ictrl_sim::env::{Delta, DoneReason, EnvConfig, ImitationEnv, Randomization, RewardConfig, Track};
+use ictrl_sim::physics::RobotTemplate;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn template(name: &str) -> Arc<RobotTemplate> {
+    let data = DataDir::resolve(None).expect("data directory");
+    Arc::new(RobotTemplate::new(Arc::new(Robot::load(&data, name).expect(name))).expect(name))
+}
+
+fn standing_track(t: &RobotTemplate, frames: usize) -> Arc<Track> {
+    Arc::new(Track::standing(&t.robot, frames, 1.0 / 60.0).expect("track"))
+}
+
+#[test]
+fn reward_terms_match_hand_computed_values() {
+    let c = RewardConfig::default();
+    // torso_pos: D = |(0.3, 0.4, 0)| = 0.5 → 0.5·e^{-5}
+    let d = rewards::torso_pos_distance(&[1.3, 2.4, 0.8], &[1.0, 2.0, 0.8]);
+    assert!((d - 0.5).abs() < 1e-12);
+    assert!((c.torso_pos.eval(d) - 0.5 * (-5.0f64).exp()).abs() < 1e-12);
+    // torso_rot: 90° about z vs identity → π/2
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let d = rewards::torso_rot_distance(&[h, 0.0, 0.0, h], &[1.0, 0.0, 0.0, 0.0]);
+    assert!((d - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+    // the same rotation written with the opposite quaternion sign is distance 0
+    assert!(rewards::torso_rot_distance(&[-h, 0.0, 0.0, -h], &[h, 0.0, 0.0, h]).abs() < 1e-7);
+    // joint: D = |(3, 4)| = 5 → 1·e^{-25}
+    let d = rewards::joint_distance(&[3.0, 4.0], &[0.0, 0.0]);
+    assert!((c.joint.eval(d) - (-25.0f64).exp()).abs() < 1e-20);
+    // foot: both feet 0.1 m off in x → D = √0.02
+    let d = rewards::foot_distance(&[[0.1, 0.0, 0.0], [0.1, 0.0, 0.0]], &[[0.0; 3], [0.0; 3]]);
+    assert!((d - 0.02f64.sqrt()).abs() < 1e-12);
+    // energy: τ = (2, 3), q̇ = (4, 1) → |(8, 3)| = √73, reward 1e-6·e^{-√73}
+    let d = rewards::energy_distance(&[2.0, 3.0], &[4.0, 1.0]);
+    assert!((d - 73f64.sqrt()).abs() < 1e-12);
+    assert!((c.energy.eval(d) - 1e-6 * (-(73f64.sqrt())).exp()).abs() < 1e-18);
+    // smooth: q̇ from (0, 0) to (1, 0) in 0.5 s → q̈ = (2, 0), reward 0.3·e^{-0.2}
+    let d = rewards::smooth_distance(&[1.0, 0.0], &[0.0, 0.0], 0.5);
+    assert!((c.smooth.eval(d) - 0.3 * (-0.2f64).exp()).abs() < 1e-12);
+    // contact and terminate penalties
+    assert_eq!(rewards::contact_penalty([true, false], [true, true], c.contact_penalty), -1.0);
+    assert_eq!(rewards::contact_penalty([true, true], [true, true], c.contact_penalty), 0.0);
+    assert_eq!(rewards::terminate_penalty(true, c.terminate_penalty), -20.0);
+    assert_eq!(rewards::terminate_penalty(false, c.terminate_penalty), 0.0);
+    assert_eq!(ExpTerm { weight: 2.0, lambda: 1.0 }.eval(0.0), 2.0);
+}
+
+#[test]
+fn residual_stays_within_delta_under_random_actions_and_live_changes() {
+    let t = template("g1");
+    let mut env = ImitationEnv::new(t.clone(), EnvConfig::evaluation()).expect("env");
+    let track = standing_track(&t, 400);
+    env.reset(track, 0, 3).expect("reset");
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let groups: Vec<_> = t.robot.model.joints.iter().map(|j| j.group).collect();
+    let mut delta = Delta::default();
+    for step in 0..300 {
+        if step % 25 == 0 {
+            delta = Delta {
+                legs_deg: rng.random_range(0.0..60.0),
+                torso_deg: rng.random_range(0.0..60.0),
+                arms_deg: rng.random_range(0.0..60.0),
+            };
+            env.set_delta(&delta).expect("delta");
+        }
+        let u: Vec<f32> = (0..t.robot.dof()).map(|_| rng.random_range(-50.0..50.0)).collect();
+        let out = env.step(&u).expect("step");
+        for (a, g) in out.info.residual_rad.iter().zip(&groups) {
+            assert!(a.abs() <= delta.of(*g).to_radians() + 1e-12, "step {step}: |{a}| > δ {}", delta.of(*g));
+        }
+        if out.done.is_some() {
+            break;
+        }
+    }
+}
+
+#[test]
+fn bad_delta_and_noise_are_rejected_with_a_message() {
+    let t = template("bruce");
+    let mut env = ImitationEnv::new(t, EnvConfig::evaluation()).expect("env");
+    for bad in [-1.0, f64::NAN, 181.0, f64::NEG_INFINITY] {
+        let err = env.set_delta(&Delta { legs_deg: bad, ..Delta::default() }).expect_err("bad delta");
+        assert!(err.to_string().contains("legs"), "{err}");
+    }
+    env.set_delta(&Delta::UNBOUNDED).expect("infinity means unbounded");
+    assert!(env.set_eval_noise_deg(f64::NAN).is_err());
+    assert!(env.set_eval_noise_deg(-3.0).is_err());
+}
+
+#[test]
+fn randomization_draws_stay_within_the_paper_ranges() {
+    let r = Randomization::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    for _ in 0..2000 {
+        let d = r.draw_dynamics(21, 20, &mut rng);
+        assert!(d.gain_scales.iter().all(|&g| (0.75..=1.25).contains(&g)));
+        assert!(d.mass_scales.iter().all(|&m| (0.7..=1.3).contains(&m)));
+        assert!((0.5..=2.0).contains(&d.friction_scale));
+        let (mut q, mut qd, mut w) = (vec![0.0; 21], vec![0.0; 21], [0.0; 3]);
+        r.add_sensor_noise(&mut q, &mut qd, &mut w, &mut rng);
+        assert!(q.iter().all(|x| x.abs() <= 0.1) && qd.iter().all(|x| x.abs() <= 1.0) && w.iter().all(|x| x.abs() <= 0.1));
+    }
+    let off = Randomization::OFF.draw_dynamics(21, 20, &mut rng);
+    assert!(off.gain_scales.is_empty() && off.mass_scales.is_empty() && off.friction_scale == 1.0);
+}
+
+fn rollout(t: &Arc<RobotTemplate>, config: EnvConfig, seed: u64) -> Vec<(Vec<f32>, f64)> {
+    let mut env = ImitationEnv::new(t.clone(), config).expect("env");
+    env.reset(standing_track(t, 120), 0, seed).expect("reset");
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::new();
+    loop {
+        let u: Vec<f32> = (0..t.robot.dof()).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let s = env.step(&u).expect("step");
+        out.push((s.actor_obs, s.reward));
+        if s.done.is_some() {
+            return out;
+        }
+    }
+}
+
+#[test]
+fn same_seed_gives_a_bit_identical_rollout() {
+    let t = template("h1");
+    let config = EnvConfig::default(); // with domain randomization
+    let a = rollout(&t, config.clone(), 42);
+    let b = rollout(&t, config.clone(), 42);
+    assert_eq!(a, b);
+    let c = rollout(&t, config, 43);
+    assert_ne!(a, c, "another seed draws other randomization");
+}
+
+#[test]
+fn zero_residual_standing_runs_to_the_end_with_all_metrics() {
+    let t = template("jvrc1");
+    let mut env = ImitationEnv::new(t.clone(), EnvConfig::evaluation()).expect("env");
+    let obs = env.reset(standing_track(&t, 180), 0, 0).expect("reset");
+    assert_eq!(obs.actor_obs.len(), env.actor_layout().size());
+    assert_eq!(obs.critic_obs.len(), env.critic_layout().size());
+    let zero = vec![0.0f32; t.robot.dof()];
+    let mut last = None;
+    while !env.is_done() {
+        last = env.step(&zero).expect("step").done;
+    }
+    assert_eq!(last, Some(DoneReason::MotionEnd));
+    let r = env.report();
+    assert_eq!(r.frames, 179);
+    assert!(!r.fell && r.success, "{r:?}");
+    assert!(r.style_dist_m < 0.05 && r.root_pos_dist_m < 0.05 && r.root_rot_dist_deg < 5.0, "{r:?}");
+    assert!(r.reward_terms.joint > 0.5 && r.reward_mean > 1.0, "{r:?}");
+}
+
+#[test]
+fn exploding_physics_ends_the_episode_as_diverged() {
+    let t = template("bruce");
+    let mut env = ImitationEnv::new(t.clone(), EnvConfig::evaluation()).expect("env");
+    // A reference that starts the robot with absurd joint velocities: physics cannot stay finite.
+    let base = Track::standing(&t.robot, 60, 1.0 / 60.0).expect("track");
+    let mut track = base.clone();
+    track.frames[0].qd_rad_s.iter_mut().for_each(|v| *v = 1e9);
+    track.frames[0].root_linvel_world.x = 1e9;
+    env.reset(Arc::new(track), 0, 0).expect("reset");
+    let zero = vec![0.0f32; t.robot.dof()];
+    let mut reason = None;
+    for _ in 0..59 {
+        let s = env.step(&zero).expect("step never panics");
+        assert!(s.actor_obs.iter().all(|x| x.is_finite()));
+        if s.done.is_some() {
+            reason = s.done;
+            break;
+        }
+    }
+    assert_eq!(reason, Some(DoneReason::Diverged));
+    assert!(env.step(&zero).is_err(), "stepping a finished episode is an error, not a panic");
+}
