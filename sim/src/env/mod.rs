@@ -5,6 +5,7 @@ pub mod action;
 mod imitation;
 pub mod metrics;
 pub mod observation;
+mod policy;
 pub mod randomization;
 pub mod rewards;
 mod track;
@@ -17,6 +18,7 @@ pub use imitation::{
 };
 pub use metrics::{MetricsSummary, RolloutReport, StepErrors};
 pub use observation::ObsLayout;
+pub use policy::{Policy, ZeroPolicy};
 pub use randomization::Randomization;
 pub use rewards::{RewardConfig, RewardTerms};
 pub use track::{Track, TrackFrame, TrackInput, keypoint_links};

@@ -1,0 +1,25 @@
+//! What drives an environment: anything that maps an actor observation to a raw action `u`.
+
+/// A policy acting on actor observations (layout: [`super::ObsLayout::actor`]).
+pub trait Policy: Send {
+    /// Name for logs and reports (`zero`, or a checkpoint id).
+    fn name(&self) -> &str;
+    /// The raw action `u` (one entry per actuated joint) for one actor observation.
+    fn act(&mut self, actor_obs: &[f32]) -> Vec<f32>;
+}
+
+/// `u = 0`: the reference tracked by PD alone (the paper's "ImitationNet reference" baseline).
+#[derive(Debug, Clone)]
+pub struct ZeroPolicy {
+    pub dof: usize,
+}
+
+impl Policy for ZeroPolicy {
+    fn name(&self) -> &str {
+        "zero"
+    }
+
+    fn act(&mut self, _actor_obs: &[f32]) -> Vec<f32> {
+        vec![0.0; self.dof]
+    }
+}
