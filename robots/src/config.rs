@@ -75,13 +75,36 @@ pub struct JointOverride {
     pub velocity_rad_s: f64,
 }
 
-/// Which robot links carry the human segments the retargeter matches (SPEC §11).
-#[derive(Debug, Clone, Serialize, Deserialize, Default)]
+/// A point fixed in a robot link that stands in for a human joint (SPEC §11).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RetargetPoint {
+    /// Link the point is fixed in.
+    pub link: String,
+    /// Position of the point in the link frame, metres (default: the link origin, `[0, 0, 0]`).
+    #[serde(default)]
+    pub offset_m: [f64; 3],
+}
+
+/// How the kinematic retargeter maps a human (CMU) skeleton onto this robot (SPEC §11); the `[retarget]`
+/// table of the robot config.
+///
+/// The retargeter matches the directions of the human segments between joints named in `points` (torso
+/// `Hips→Spine1`, head `Spine1→Head`, upper arm `LeftArm→LeftForeArm`, forearm `LeftForeArm→LeftHand`, thigh
+/// `LeftUpLeg→LeftLeg`, shin `LeftLeg→LeftFoot`, and the right side) with the directions between the robot
+/// points, the hand and foot positions (`LeftHand`, `LeftFoot`, ...), and the orientation of the links in
+/// `frames` with the human joint's orientation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct RetargetLinks {
-    /// Human joint name → robot link name; the retargeter matches directions between consecutive pairs.
+    /// Human joint name → the robot point standing in for it. A segment is matched when both its ends are
+    /// here; `Hips`, the hips, knees, feet, shoulders, elbows and hands are needed.
     #[serde(default)]
-    pub links: BTreeMap<String, String>,
+    pub points: BTreeMap<String, RetargetPoint>,
+    /// Human joint name → robot link whose world orientation follows that joint's (relative to the link's
+    /// orientation in the zero pose, which must match the human's rest pose: feet flat, torso upright).
+    #[serde(default)]
+    pub frames: BTreeMap<String, String>,
 }
 
 /// One robot's configuration.

@@ -23,6 +23,16 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// List the motion library, optionally searched by text and filtered by category.
+    Motions {
+        /// Words to look for in the descriptions (ranked by matched words).
+        #[arg(long)]
+        search: Option<String>,
+        #[arg(long)]
+        category: Option<String>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Hold a robot's default pose under PD on flat ground and report whether it stays up.
     Stand(StandArgs),
     /// Benchmarks (figures printed, never asserted).

@@ -6,6 +6,7 @@ use ictrl_robots::DataDir;
 use crate::cli::{BenchCommand, Cli, Command};
 
 mod bench;
+mod motions;
 mod robots;
 mod stand;
 
@@ -13,6 +14,9 @@ pub fn run(cli: Cli) -> Result<()> {
     let data = || DataDir::resolve(cli.data.as_deref()).context("finding the data directory");
     match cli.command {
         Some(Command::Robots { json }) => robots::run(&data()?, json),
+        Some(Command::Motions { search, category, json }) => {
+            motions::run(&data()?, search.as_deref(), category.as_deref(), json)
+        }
         Some(Command::Stand(args)) => stand::run(&data()?, &args),
         Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, json })) => {
             bench::sim(&data()?, &robot, envs, seconds, json)

@@ -2,6 +2,7 @@
 //! termination, domain randomization, metrics and vectorised stepping.
 
 pub mod action;
+mod bench;
 mod imitation;
 pub mod metrics;
 pub mod observation;
@@ -11,6 +12,7 @@ pub mod rewards;
 mod track;
 mod vec_env;
 
+pub use bench::{EnvBench, bench_env};
 pub use action::{Delta, PAPER_DELTA_DEG, ResidualMap};
 pub use imitation::{
     DoneReason, EnvConfig, ImitationEnv, Observation, PHYSICS_STEPS_PER_ACTION, StepInfo, StepOutput, Termination,
