@@ -1,1 +1,56 @@
-//! placeholder
+//! Learning for ictrl: the actor-critic networks (burn), PPO with the Automatic Priority Scheduler,
+//! checkpoints, evaluation and the training loop (SPEC §7–§9).
+//!
+//! | file | what lives there |
+//! |---|---|
+//! | `networks.rs` | [`Actor`] (Gaussian policy over the raw action `u`), [`Critic`] (privileged value), [`Agent`], their configs |
+//! | `normalizer.rs` | running observation normalisation and reward scaling |
+//! | `aps.rs` | the Automatic Priority Scheduler, paper Algorithm 1 |
+//! | `buffer.rs` | the rollout buffer and GAE |
+//! | `rollout.rs` | the vectorised training environments with auto-reset driven by the APS |
+//! | `ppo.rs` | PPO: rollout → GAE → clipped losses over minibatch epochs |
+//! | `config.rs` | [`TrainConfig`] (env, networks, PPO hyper-parameters, APS, budget) and its defaults |
+//! | `checkpoint.rs` | the run directory, atomic checkpoints, resume, the inference export |
+//! | `policy.rs` | [`CheckpointPolicy`], a trained policy as an [`ictrl_sim::env::Policy`] |
+//! | `eval.rs` | evaluation of any policy over motions × episodes × noise levels (SPEC §9 metrics) |
+//! | `trainer.rs` | [`train`]: the loop with budget, `metrics.jsonl`, checkpoints and cancel |
+//! | `bench.rs` | [`bench_policy`]: inference latency and throughput |
+//! | `rng.rs` | seed derivation and resumable random streams |
+//!
+//! Entry points for the CLI and the server:
+//! - [`train`]`(config, tracks, out_dir, resume, cancel, progress) -> Result<TrainSummary>`
+//! - [`evaluate`]`(policy, template, tracks, options) -> Result<EvalReport>`, [`evaluate_checkpoint`],
+//!   [`evaluate_zero`]
+//! - [`CheckpointPolicy::load`]`(dir)`
+//! - [`bench_policy`]`(dir, batch, calls) -> Result<PolicyBench>`
+//!
+//! Networks run on burn's pure-Rust `flex` CPU backend (`Device::flex()`; training on
+//! `Device::flex().autodiff()`).
+
+pub mod aps;
+pub mod bench;
+pub mod buffer;
+pub mod checkpoint;
+pub mod config;
+mod error;
+pub mod eval;
+pub mod networks;
+pub mod normalizer;
+pub mod policy;
+pub mod ppo;
+pub mod rng;
+pub mod rollout;
+pub mod trainer;
+
+pub use aps::{Aps, ApsConfig, ApsState, ClipEnd, MotionPriority};
+pub use bench::{PolicyBench, bench_policy};
+pub use checkpoint::{LoadedCheckpoint, PolicyConfig, TrainState};
+pub use config::{Budget, NetworkConfig, PpoConfig, TrainConfig};
+pub use error::{LearnError, Result};
+pub use eval::{EvalOptions, EvalReport, MotionEval, NoiseLevelEval, evaluate, evaluate_checkpoint, evaluate_zero};
+pub use networks::{Actor, ActorConfig, Agent, Critic, CriticConfig};
+pub use normalizer::{ObsNormalizer, RewardScaler, RunningMeanStd};
+pub use policy::CheckpointPolicy;
+pub use ppo::{IterationStats, Ppo, UpdateStats};
+pub use rollout::{EpisodeRecord, TrainEnvs};
+pub use trainer::{IterationLog, METRICS_FILE, StopReason, TrainSummary, read_metrics, train};

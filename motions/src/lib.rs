@@ -10,6 +10,8 @@
 //! * [`manifest`]: [`MotionEntry`], one clip's record in `manifest.json` (category, tags, texts, frame counts).
 //! * [`library`]: [`MotionLibrary`], the clips of a motions directory: lookup by id, category and tag filters,
 //!   text search and [`MotionLibrary::load_clip`].
+//! * [`retarget`]: human motion → robot [`ReferenceMotion`] ([`KinematicRetargeter`] behind the [`Retargeter`]
+//!   trait), its [`RetargetReport`] and the disk cache ([`load_or_retarget`]).
 //!
 //! The data and its conventions (CMU skeleton, 1 unit = 0.056444 m, Y-up, frame 0 T-pose) are described in
 //! `motions/README.md` next to the data. The data used in this project was obtained from mocap.cs.cmu.edu.
@@ -19,6 +21,7 @@ pub mod bvh;
 pub mod human;
 pub mod library;
 pub mod manifest;
+pub mod retarget;
 
 pub use bvh::{Bvh, BvhError, BvhErrorKind, BvhJoint, Channel};
 pub use human::{
@@ -26,3 +29,6 @@ pub use human::{
 };
 pub use library::{LibraryError, MANIFEST_FILE_NAME, MotionLibrary, SearchHit};
 pub use manifest::{MotionEntry, MotionStats};
+pub use retarget::{
+    KinematicRetargeter, ReferenceMotion, RetargetError, RetargetReport, Retargeter, load_or_retarget,
+};

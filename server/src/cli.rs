@@ -17,6 +17,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Serve the web app and the API (the default when no command is given).
+    Serve(ServeArgs),
     /// List the robots.
     Robots {
         /// Print JSON.
@@ -33,11 +35,89 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Retarget a clip onto a robot and report its quality.
+    Retarget {
+        #[arg(long)]
+        robot: String,
+        #[arg(long)]
+        motion: String,
+        /// Write the reference motion as JSON (format: motions/src/retarget/reference.rs).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Play one evaluation episode of a policy on a motion and report the SPEC §9 metrics.
+    Rollout(RolloutArgs),
     /// Hold a robot's default pose under PD on flat ground and report whether it stays up.
     Stand(StandArgs),
     /// Benchmarks (figures printed, never asserted).
     #[command(subcommand)]
     Bench(BenchCommand),
+}
+
+#[derive(Debug, Args, Clone)]
+pub struct ServeArgs {
+    /// Address to listen on; loopback unless you say otherwise.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: std::net::SocketAddr,
+    /// Folder of checkpoints (default: checkpoints/ of the checkout).
+    #[arg(long)]
+    pub checkpoints: Option<PathBuf>,
+    /// Folder of the browser client (default: web/ of the checkout).
+    #[arg(long)]
+    pub web: Option<PathBuf>,
+    /// Folder for rollout recordings (default: a temporary folder).
+    #[arg(long)]
+    pub recordings: Option<PathBuf>,
+    /// Also stream rollouts live to a rerun viewer over gRPC.
+    #[arg(long)]
+    pub rerun_grpc: bool,
+}
+
+impl Default for ServeArgs {
+    fn default() -> Self {
+        Self {
+            addr: std::net::SocketAddr::from(([127, 0, 0, 1], 8080)),
+            checkpoints: None,
+            web: None,
+            recordings: None,
+            rerun_grpc: false,
+        }
+    }
+}
+
+/// δ per joint group, in degrees (`inf` for unbounded); paper defaults 30/30/10.
+#[derive(Debug, Args, Clone, Default)]
+pub struct DeltaArgs {
+    #[arg(long)]
+    pub delta_legs: Option<f64>,
+    #[arg(long)]
+    pub delta_torso: Option<f64>,
+    #[arg(long)]
+    pub delta_arms: Option<f64>,
+}
+
+#[derive(Debug, Args)]
+pub struct RolloutArgs {
+    #[arg(long)]
+    pub robot: String,
+    #[arg(long)]
+    pub motion: String,
+    /// `zero` (the reference tracked by PD alone) or a checkpoint directory.
+    #[arg(long, default_value = "zero")]
+    pub policy: String,
+    #[command(flatten)]
+    pub delta: DeltaArgs,
+    /// σ of the Gaussian noise on q_ref, degrees.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise_deg: f64,
+    #[arg(long, default_value = "flat", value_parser = crate::commands::rollout::parse_terrain)]
+    pub terrain: ictrl_sim::env::TerrainKind,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -53,6 +133,27 @@ pub struct StandArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
+    /// Retarget the whole library onto a robot on one core: frames per second.
+    Retarget {
+        #[arg(long)]
+        robot: String,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Environment steps per second (physics, observations, rewards, resets) on all cores.
+    Env {
+        #[arg(long)]
+        robot: String,
+        /// Motion to track (default: the first straight walk).
+        #[arg(long, default_value = "cmu_07_01")]
+        motion: String,
+        #[arg(long, default_value_t = 2)]
+        envs: usize,
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+        #[arg(long)]
+        json: bool,
+    },
     /// Physics steps per second of standing robots, stepped in parallel on all cores.
     Sim {
         #[arg(long)]

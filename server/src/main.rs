@@ -4,6 +4,10 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+mod api;
+mod recording;
+mod policies;
+mod references;
 mod cli;
 mod commands;
 

@@ -77,7 +77,6 @@ pub(crate) struct LinkFrame {
 /// A hand or foot whose position relative to an anchor is matched.
 #[derive(Debug, Clone)]
 pub(crate) struct Effector {
-    pub name: &'static str,
     pub human: usize,
     pub human_anchor: usize,
     pub point: usize,
@@ -221,17 +220,14 @@ impl RetargetMap {
         let req = |name: &str| point(name).ok_or_else(|| bad(format!("points.{name} is missing")));
         let bone = |name: &str| -> Result<f64> { Ok(human.rest_offsets_m()[human_joint(name)?].norm()) };
         let mut effectors = Vec::new();
-        for (name, hand, elbow, shoulder) in
-            [("left_hand", "LeftHand", "LeftForeArm", "LeftArm"), ("right_hand", "RightHand", "RightForeArm", "RightArm")]
-        {
+        for (hand, elbow, shoulder) in [("LeftHand", "LeftForeArm", "LeftArm"), ("RightHand", "RightForeArm", "RightArm")] {
             let (ph, pe, ps) = (req(hand)?, req(elbow)?, req(shoulder)?);
             let robot_len = (rest_point(pe) - rest_point(ps)).norm() + (rest_point(ph) - rest_point(pe)).norm();
             let human_len = bone(elbow)? + bone(hand)?;
             if !(robot_len > 1e-6 && human_len > 1e-6) {
-                return Err(bad(format!("the {name} chain has zero length")));
+                return Err(bad(format!("the arm ending at {hand} has zero length")));
             }
             effectors.push(Effector {
-                name,
                 human: human_joint(hand)?,
                 human_anchor: human_joint(shoulder)?,
                 point: ph,
@@ -244,15 +240,12 @@ impl RetargetMap {
         let scale = robot.config.scale;
         let hips_h = human_joint("Hips")?;
         let root_rest = rest_poses[0].translation.vector;
-        for (name, foot, knee, hip) in
-            [("left_foot", "LeftFoot", "LeftLeg", "LeftUpLeg"), ("right_foot", "RightFoot", "RightLeg", "RightUpLeg")]
-        {
+        for (foot, knee, hip) in [("LeftFoot", "LeftLeg", "LeftUpLeg"), ("RightFoot", "RightLeg", "RightUpLeg")] {
             let pf = req(foot)?;
             let leg = bone(knee)? + bone(foot)?;
             let standing_h = rest_h[human_joint(hip)?] - rest_h[hips_h] - Vector3::new(0.0, 0.0, leg);
             let robot_rel = rest_point(pf) - root_rest;
             effectors.push(Effector {
-                name,
                 human: human_joint(foot)?,
                 human_anchor: hips_h,
                 point: pf,

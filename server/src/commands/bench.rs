@@ -26,3 +26,26 @@ pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, json: bool) -
     );
     Ok(())
 }
+
+pub fn env(data: &DataDir, robot: &str, motion: &str, envs: usize, seconds: f64, json: bool) -> Result<()> {
+    if envs == 0 {
+        bail!("--envs must be at least 1");
+    }
+    let seconds = super::positive("seconds", seconds)?;
+    if cfg!(debug_assertions) {
+        eprintln!("warning: this is a debug build; measure with `cargo run --release -- bench ...`");
+    }
+    let robot = Arc::new(Robot::load(data, robot)?);
+    let template = Arc::new(RobotTemplate::new(robot.clone())?);
+    let store = crate::references::ReferenceStore::new(Arc::new(ictrl_motions::MotionLibrary::load(&data.motions_dir())?))?;
+    let track = store.get(&robot, motion)?.track.clone();
+    let report = ictrl_sim::env::bench_env(&template, track, envs, seconds)?;
+    if json {
+        return super::print_json(&report);
+    }
+    println!(
+        "{} on {}: {} envs on {} threads: {:.0} env steps/s ({:.0} per core), {} resets",
+        report.robot, report.motion, report.envs, report.threads, report.env_steps_per_s, report.env_steps_per_s_per_core, report.resets
+    );
+    Ok(())
+}

@@ -6,8 +6,11 @@ use ictrl_robots::DataDir;
 use crate::cli::{BenchCommand, Cli, Command};
 
 mod bench;
-mod motions;
-mod robots;
+pub mod motions;
+pub mod retarget;
+pub mod robots;
+pub mod rollout;
+pub mod serve;
 mod stand;
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -18,10 +21,19 @@ pub fn run(cli: Cli) -> Result<()> {
             motions::run(&data()?, search.as_deref(), category.as_deref(), json)
         }
         Some(Command::Stand(args)) => stand::run(&data()?, &args),
+        Some(Command::Retarget { robot, motion, out, json }) => {
+            retarget::run(&data()?, &robot, &motion, out.as_deref(), json)
+        }
+        Some(Command::Rollout(args)) => rollout::run(&data()?, &args),
+        Some(Command::Bench(BenchCommand::Retarget { robot, json })) => retarget::bench(&data()?, &robot, json),
+        Some(Command::Bench(BenchCommand::Env { robot, motion, envs, seconds, json })) => {
+            bench::env(&data()?, &robot, &motion, envs, seconds, json)
+        }
         Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, json })) => {
             bench::sim(&data()?, &robot, envs, seconds, json)
         }
-        None => bail!("the server is not built yet; see `ictrl --help`"),
+        Some(Command::Serve(args)) => serve::run(data()?, &args),
+        None => serve::run(data()?, &crate::cli::ServeArgs::default()),
     }
 }
 

@@ -140,3 +140,45 @@ impl Track {
         )
     }
 }
+
+impl Track {
+    /// The track of a retargeted reference motion (checked against `robot`: name and joint order).
+    pub fn from_reference(robot: &Robot, reference: &ictrl_motions::retarget::ReferenceMotion) -> Result<Self> {
+        if reference.robot != robot.name() {
+            return Err(SimError::Invalid(format!(
+                "reference '{}' is for {}, not {}",
+                reference.motion_id,
+                reference.robot,
+                robot.name()
+            )));
+        }
+        let names: Vec<&str> = robot.model.joints.iter().map(|j| j.name.as_str()).collect();
+        if reference.joint_names.iter().map(String::as_str).ne(names.iter().copied()) {
+            return Err(SimError::Invalid(format!(
+                "reference '{}' lists other joints than {} (stale reference?)",
+                reference.motion_id,
+                robot.name()
+            )));
+        }
+        let f = &reference.frames;
+        let root: Vec<Isometry3<f64>> = f.iter().map(|x| x.root_pose_world()).collect();
+        let linvel: Vec<Vector3<f64>> = f.iter().map(|x| x.root_linvel_world()).collect();
+        let angvel: Vec<Vector3<f64>> = f.iter().map(|x| x.root_angvel_world()).collect();
+        let q: Vec<Vec<f64>> = f.iter().map(|x| x.q_ref_rad.clone()).collect();
+        let qd: Vec<Vec<f64>> = f.iter().map(|x| x.qd_ref_rad_s.clone()).collect();
+        let contacts: Vec<[bool; 2]> = f.iter().map(|x| x.contacts).collect();
+        Track::new(
+            robot,
+            &reference.motion_id,
+            1.0 / reference.fps,
+            TrackInput {
+                root_pose_world: &root,
+                root_linvel_world: &linvel,
+                root_angvel_world: &angvel,
+                q_rad: &q,
+                qd_rad_s: &qd,
+                contacts: &contacts,
+            },
+        )
+    }
+}

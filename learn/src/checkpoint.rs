@@ -1,0 +1,330 @@
+//! Checkpoints: what a run writes so it can resume, and the inference export a shipped policy needs.
+//!
+//! A run directory `OUT/` holds:
+//! ```text
+//! OUT/metrics.jsonl          one JSON line per iteration (appended, also on resume)
+//! OUT/latest.json            {"checkpoint": "ckpt-00000040", "iteration": 40, "global_step": 81920}
+//! OUT/ckpt-00000040/         a complete checkpoint (the newest `keep_checkpoints` are kept)
+//!     config.json            the whole TrainConfig (env, networks, PPO, APS, robot, motions, seed)
+//!     agent.bpk              burn record (burnpack) of the actor and the critic
+//!     optimizer.bpk          burn record of the Adam state
+//!     state.json             TrainState: counters, normalisers, reward scaler, APS, random streams
+//!     policy/                the inference export (a few MB): what `CheckpointPolicy::load` reads
+//!         config.json        PolicyConfig: robot, joints, actor network config, δ, motions
+//!         actor.bpk          burn record of the actor only
+//!         normalizer.json    the actor observation normaliser
+//! ```
+//! Atomicity: a checkpoint is staged in `OUT/ckpt-….tmp-<pid>-<n>/` (every file written and synced), the
+//! directory is renamed to its final name, and only then `latest.json` is replaced (temp file + rename).
+//! A crash at any point leaves `latest.json` naming a complete checkpoint; leftovers are removed by the
+//! next save. Readers follow `latest.json`, never the newest-looking directory.
+
+use std::fs::{self, File};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use burn::prelude::*;
+use burn::store::ModuleRecord;
+use ictrl_sim::env::Delta;
+use serde::{Deserialize, Serialize};
+use serde::de::DeserializeOwned;
+
+use crate::aps::ApsState;
+use crate::config::TrainConfig;
+use crate::error::{LearnError, Result};
+use crate::networks::{ActorConfig, Agent, CriticConfig};
+use crate::normalizer::{ObsNormalizer, RewardScaler};
+use crate::ppo::{Ppo, adam};
+use crate::rng::RngState;
+
+/// Version of the checkpoint layout; bumped when files change incompatibly.
+pub const CHECKPOINT_FORMAT: u32 = 1;
+
+pub const LATEST_FILE: &str = "latest.json";
+pub const CONFIG_FILE: &str = "config.json";
+pub const AGENT_FILE: &str = "agent.bpk";
+pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
+pub const STATE_FILE: &str = "state.json";
+pub const POLICY_DIR: &str = "policy";
+pub const ACTOR_FILE: &str = "actor.bpk";
+pub const NORMALIZER_FILE: &str = "normalizer.json";
+
+/// `OUT/latest.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Latest {
+    /// Directory name of the newest complete checkpoint inside the run directory.
+    pub checkpoint: String,
+    pub iteration: u64,
+    pub global_step: u64,
+}
+
+/// Everything of a run besides weights and optimizer state (`state.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    pub format: u32,
+    /// PPO iterations done.
+    pub iteration: u64,
+    /// Environment steps done (CleanRL's `global_step`).
+    pub global_step: u64,
+    /// Training wall time over all calls (s).
+    pub elapsed_s: f64,
+    /// Episodes started (index of the next episode seed).
+    pub episodes_started: u64,
+    /// The motion each environment was working on (Algorithm 1 keeps a motion until it is completed).
+    pub env_motions: Vec<usize>,
+    pub actor_norm: ObsNormalizer,
+    pub critic_norm: ObsNormalizer,
+    pub reward_scaler: RewardScaler,
+    pub aps: ApsState,
+    pub action_rng: RngState,
+    pub minibatch_rng: RngState,
+}
+
+/// `policy/config.json`: what an inference user needs to know about a policy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolicyConfig {
+    pub format: u32,
+    pub robot: String,
+    /// Actuated joint names in action order.
+    pub joints: Vec<String>,
+    /// Actor network (observation size, action size, layers).
+    pub actor: ActorConfig,
+    /// The δ the policy was trained with (a good default for playing it).
+    pub delta: Delta,
+    /// Motions it was trained on.
+    pub motions: Vec<String>,
+    pub seed: u64,
+    pub iteration: u64,
+    pub global_step: u64,
+}
+
+/// Writes a complete checkpoint of iteration `state.iteration` into `run_dir` and makes it the latest.
+/// Returns the checkpoint directory. Keeps the newest `keep` checkpoints.
+pub fn save(run_dir: &Path, config: &TrainConfig, ppo: &Ppo, state: &TrainState, joints: Vec<String>) -> Result<PathBuf> {
+    fs::create_dir_all(run_dir).map_err(LearnError::io(format!("creating {}", run_dir.display())))?;
+    let name = checkpoint_name(state.iteration);
+    let stage = run_dir.join(format!("{name}.tmp-{}-{}", std::process::id(), unique()));
+    let policy_dir = stage.join(POLICY_DIR);
+    fs::create_dir_all(&policy_dir).map_err(LearnError::io(format!("creating {}", policy_dir.display())))?;
+
+    write_json(&stage.join(CONFIG_FILE), config)?;
+    save_record(ppo.agent.clone().into_record(), &stage.join(AGENT_FILE))?;
+    let opt_path = stage.join(OPTIMIZER_FILE);
+    ppo.optimizer.save(&opt_path).map_err(|e| record_error(&opt_path, e))?;
+    sync_file(&opt_path)?;
+    write_json(&stage.join(STATE_FILE), state)?;
+
+    let policy = PolicyConfig {
+        format: CHECKPOINT_FORMAT,
+        robot: config.robot.clone(),
+        joints,
+        actor: ppo.actor_config.clone(),
+        delta: config.env.delta,
+        motions: config.motions.clone(),
+        seed: config.seed,
+        iteration: state.iteration,
+        global_step: state.global_step,
+    };
+    write_json(&policy_dir.join(CONFIG_FILE), &policy)?;
+    save_record(ppo.agent.actor.clone().into_record(), &policy_dir.join(ACTOR_FILE))?;
+    write_json(&policy_dir.join(NORMALIZER_FILE), &ppo.actor_norm)?;
+    sync_dir(&policy_dir);
+    sync_dir(&stage);
+
+    let final_dir = run_dir.join(&name);
+    if final_dir.exists() {
+        // The same iteration saved before (e.g. by an earlier call that crashed before updating
+        // latest.json): that copy is not the latest unless latest.json says so, in which case keep it.
+        if read_latest(run_dir)?.is_some_and(|l| l.checkpoint == name) {
+            let _ = fs::remove_dir_all(&stage);
+            return Ok(final_dir);
+        }
+        fs::remove_dir_all(&final_dir).map_err(LearnError::io(format!("removing {}", final_dir.display())))?;
+    }
+    fs::rename(&stage, &final_dir).map_err(LearnError::io(format!("renaming {} to {}", stage.display(), final_dir.display())))?;
+    sync_dir(run_dir);
+    let latest = Latest { checkpoint: name, iteration: state.iteration, global_step: state.global_step };
+    write_json_atomic(&run_dir.join(LATEST_FILE), &latest)?;
+    prune(run_dir, &latest.checkpoint, config.keep_checkpoints);
+    Ok(final_dir)
+}
+
+/// The directory name of iteration `iteration`'s checkpoint.
+pub fn checkpoint_name(iteration: u64) -> String {
+    format!("ckpt-{iteration:08}")
+}
+
+/// `OUT/latest.json`, if the run has a checkpoint.
+pub fn read_latest(run_dir: &Path) -> Result<Option<Latest>> {
+    let path = run_dir.join(LATEST_FILE);
+    if !path.exists() {
+        return Ok(None);
+    }
+    read_json(&path).map(Some)
+}
+
+/// The newest complete checkpoint directory of a run, if any.
+pub fn latest_dir(run_dir: &Path) -> Result<Option<PathBuf>> {
+    let Some(latest) = read_latest(run_dir)? else { return Ok(None) };
+    let dir = run_dir.join(&latest.checkpoint);
+    if !dir.is_dir() {
+        return Err(LearnError::MissingCheckpoint {
+            path: dir,
+            detail: format!("{LATEST_FILE} names it but it does not exist"),
+        });
+    }
+    Ok(Some(dir))
+}
+
+/// A checkpoint read back for resuming.
+#[derive(Debug, Clone)]
+pub struct LoadedCheckpoint {
+    pub dir: PathBuf,
+    pub config: TrainConfig,
+    pub state: TrainState,
+}
+
+/// Reads the latest checkpoint's config and state (not the weights) of a run directory.
+pub fn load(run_dir: &Path) -> Result<LoadedCheckpoint> {
+    if !run_dir.is_dir() {
+        return Err(LearnError::MissingCheckpoint { path: run_dir.to_path_buf(), detail: "no such directory".into() });
+    }
+    let Some(dir) = latest_dir(run_dir)? else {
+        return Err(LearnError::MissingCheckpoint {
+            path: run_dir.to_path_buf(),
+            detail: format!("no {LATEST_FILE}: the run has no checkpoint yet"),
+        });
+    };
+    let config: TrainConfig = read_json(&dir.join(CONFIG_FILE))?;
+    let state: TrainState = read_json(&dir.join(STATE_FILE))?;
+    if state.format != CHECKPOINT_FORMAT {
+        return Err(LearnError::Mismatch {
+            path: dir,
+            detail: format!("checkpoint format {} (this build reads {CHECKPOINT_FORMAT})", state.format),
+        });
+    }
+    Ok(LoadedCheckpoint { dir, config, state })
+}
+
+/// Rebuilds the learner of a checkpoint: weights, optimizer state, normalisers, reward scaler and random
+/// streams. `actor` and `critic` are the configs the run uses (from its saved config).
+pub fn restore_ppo(
+    ckpt: &LoadedCheckpoint,
+    actor: &ActorConfig,
+    critic: &CriticConfig,
+    device: &Device,
+) -> Result<Ppo> {
+    let mut ppo = Ppo::new(ckpt.config.ppo.clone(), actor, critic, ckpt.config.seed, device)?;
+    let agent_path = ckpt.dir.join(AGENT_FILE);
+    let record = load_record(&agent_path)?;
+    let agent: Agent = ppo.agent.clone().try_load_record(record).map_err(|e| record_error(&agent_path, e))?;
+    ppo.agent = agent;
+    let opt_path = ckpt.dir.join(OPTIMIZER_FILE);
+    require_file(&opt_path)?;
+    ppo.optimizer = adam().load(&opt_path).map_err(|e| record_error(&opt_path, e))?;
+    let s = &ckpt.state;
+    let corrupt = |detail: String| LearnError::CorruptCheckpoint { path: ckpt.dir.join(STATE_FILE), detail };
+    if s.actor_norm.dim() != actor.obs_dim || s.critic_norm.dim() != critic.obs_dim {
+        return Err(corrupt("normaliser sizes differ from the observation sizes".into()));
+    }
+    ppo.actor_norm = s.actor_norm.clone();
+    ppo.critic_norm = s.critic_norm.clone();
+    ppo.reward_scaler = s.reward_scaler.clone();
+    ppo.action_rng = s.action_rng.restore().map_err(corrupt)?;
+    ppo.minibatch_rng = s.minibatch_rng.restore().map_err(corrupt)?;
+    Ok(ppo)
+}
+
+/// Keeps the newest `keep` complete checkpoints (always `current`) and removes staging leftovers.
+fn prune(run_dir: &Path, current: &str, keep: usize) {
+    let Ok(entries) = fs::read_dir(run_dir) else { return };
+    let mut complete = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        if !name.starts_with("ckpt-") {
+            continue;
+        }
+        if name.contains(".tmp-") {
+            // Staging of this process is finished by now; staging of a dead process is garbage. A second
+            // live writer into the same run directory is not supported.
+            let _ = fs::remove_dir_all(entry.path());
+        } else if name != current {
+            complete.push(name);
+        }
+    }
+    complete.sort();
+    let excess = (complete.len() + 1).saturating_sub(keep.max(1));
+    for name in complete.iter().take(excess) {
+        let _ = fs::remove_dir_all(run_dir.join(name));
+    }
+}
+
+pub(crate) fn save_record(record: ModuleRecord, path: &Path) -> Result<()> {
+    record.save(path).map_err(|e| record_error(path, e))?;
+    sync_file(path)
+}
+
+pub(crate) fn load_record(path: &Path) -> Result<ModuleRecord> {
+    require_file(path)?;
+    ModuleRecord::load(path).map_err(|e| record_error(path, e))
+}
+
+pub(crate) fn record_error(path: &Path, e: impl std::fmt::Display) -> LearnError {
+    LearnError::CorruptCheckpoint { path: path.to_path_buf(), detail: e.to_string() }
+}
+
+pub(crate) fn require_file(path: &Path) -> Result<()> {
+    if path.is_file() {
+        Ok(())
+    } else {
+        Err(LearnError::MissingCheckpoint { path: path.to_path_buf(), detail: "file is missing".into() })
+    }
+}
+
+pub(crate) fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
+    require_file(path)?;
+    let text = fs::read_to_string(path).map_err(LearnError::io(format!("reading {}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| record_error(path, e))
+}
+
+/// Writes `value` as pretty JSON and syncs it (inside a staging directory).
+fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| LearnError::Invalid(format!("serialising {}: {e}", path.display())))?;
+    let mut f = File::create(path).map_err(LearnError::io(format!("creating {}", path.display())))?;
+    f.write_all(text.as_bytes()).map_err(LearnError::io(format!("writing {}", path.display())))?;
+    f.sync_all().map_err(LearnError::io(format!("syncing {}", path.display())))
+}
+
+/// Replaces `path` atomically: write a sibling temp file, sync, rename.
+pub(crate) fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    let file_name = path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{file_name}.tmp-{}-{}", std::process::id(), unique()));
+    write_json(&tmp, value)?;
+    fs::rename(&tmp, path).map_err(LearnError::io(format!("renaming {} to {}", tmp.display(), path.display())))?;
+    if let Some(parent) = path.parent() {
+        sync_dir(parent);
+    }
+    Ok(())
+}
+
+fn sync_file(path: &Path) -> Result<()> {
+    File::open(path)
+        .and_then(|f| f.sync_all())
+        .map_err(LearnError::io(format!("syncing {}", path.display())))
+}
+
+/// Best effort: directory fsync is not available everywhere.
+fn sync_dir(path: &Path) {
+    if let Ok(d) = File::open(path) {
+        let _ = d.sync_all();
+    }
+}
+
+/// A process-unique counter for temp names.
+fn unique() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    NEXT.fetch_add(1, Ordering::Relaxed)
+}

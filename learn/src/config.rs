@@ -1,0 +1,321 @@
+//! The training configuration: everything a run depends on, written as `config.json` into every checkpoint
+//! and read back on resume and at load time.
+//!
+//! Defaults and why (2-core CPU, FACTS.md: one env step ≈ 1 ms of physics per core, a 4,096-sample training
+//! step ≈ 0.4 s):
+//! - `num_envs = 32`, `num_steps = 64`: a 2,048-step batch per iteration, collected on both cores by
+//!   [`ictrl_sim::env::VecEnv`]; 32 envs make batched inference cheap per env (one forward per step for all).
+//! - `update_epochs = 4`, `num_minibatches = 4` (512 samples): 16 gradient steps per iteration, so the learner
+//!   takes about as long as the rollout rather than dominating it (CleanRL's 10 × 32 is tuned for a 1-env
+//!   MuJoCo batch of 2,048 and a GPU-free but far cheaper 64 × 64 network).
+//! - `learning_rate = 3e-4`, `gamma = 0.99`, `gae_lambda = 0.95`, `clip_coef = 0.2`, `vf_coef = 0.5`,
+//!   `max_grad_norm = 0.5`, `ent_coef = 0`, `norm_adv`, `clip_vloss`: CleanRL `ppo_continuous_action.py`.
+//! - `target_kl = 0.05`: a loose guard for the deep (8-layer) networks; CleanRL's default is off.
+//! - `anneal_lr = false`: with a `--minutes` budget the schedule would depend on the wall clock.
+//! - Observation normalisation (clip 10) and reward scaling (clip 10): CleanRL's wrappers; the tracking
+//!   reward is up to ≈ 3.1 per step with a −20 fall penalty, so unscaled value targets reach the hundreds.
+
+use std::path::PathBuf;
+
+use burn::prelude::*;
+use ictrl_sim::env::EnvConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::aps::ApsConfig;
+use crate::error::{LearnError, Result};
+use crate::networks::{ActorConfig, CriticConfig};
+
+/// PPO hyper-parameters, with CleanRL's names.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PpoConfig {
+    /// Parallel environments (default 32).
+    pub num_envs: usize,
+    /// Steps per environment per rollout (default 64).
+    pub num_steps: usize,
+    /// Adam learning rate (default 3e-4).
+    pub learning_rate: f64,
+    /// Linearly anneal the learning rate to 0 over the budget (default false).
+    pub anneal_lr: bool,
+    /// Discount (default 0.99; the policy runs at 60 Hz, so the horizon is ≈ 1.7 s).
+    pub gamma: f64,
+    /// GAE λ (default 0.95).
+    pub gae_lambda: f64,
+    /// Minibatches per epoch (default 4).
+    pub num_minibatches: usize,
+    /// Epochs over each batch (default 4).
+    pub update_epochs: usize,
+    /// Normalise advantages per minibatch (default true).
+    pub norm_adv: bool,
+    /// Surrogate clipping ε (default 0.2).
+    pub clip_coef: f64,
+    /// Clip the value loss like the policy (default true).
+    pub clip_vloss: bool,
+    /// Entropy bonus coefficient (default 0).
+    pub ent_coef: f64,
+    /// Value loss coefficient (default 0.5).
+    pub vf_coef: f64,
+    /// Global gradient norm limit (default 0.5).
+    pub max_grad_norm: f64,
+    /// Stop the epochs of an update once the approximate KL exceeds this (default 0.05; `null` disables).
+    pub target_kl: Option<f64>,
+    /// Scale rewards by the running std of the discounted return (default true).
+    pub norm_reward: bool,
+    /// Clip of normalised observations (default 10).
+    pub obs_clip: f64,
+    /// Clip of scaled rewards (default 10).
+    pub reward_clip: f64,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            num_envs: 32,
+            num_steps: 64,
+            learning_rate: 3e-4,
+            anneal_lr: false,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            num_minibatches: 4,
+            update_epochs: 4,
+            norm_adv: true,
+            clip_coef: 0.2,
+            clip_vloss: true,
+            ent_coef: 0.0,
+            vf_coef: 0.5,
+            max_grad_norm: 0.5,
+            target_kl: Some(0.05),
+            norm_reward: true,
+            obs_clip: 10.0,
+            reward_clip: 10.0,
+        }
+    }
+}
+
+impl PpoConfig {
+    /// Samples per iteration: `num_envs × num_steps`.
+    pub fn batch_size(&self) -> usize {
+        self.num_envs * self.num_steps
+    }
+
+    /// Samples per minibatch.
+    pub fn minibatch_size(&self) -> usize {
+        self.batch_size() / self.num_minibatches.max(1)
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        let bad = |what: String| Err(LearnError::Invalid(what));
+        if self.num_envs == 0 {
+            return bad("num_envs must be at least 1".into());
+        }
+        if self.num_steps == 0 {
+            return bad("num_steps must be at least 1".into());
+        }
+        if self.num_minibatches == 0 || self.num_minibatches > self.batch_size() {
+            return bad(format!(
+                "num_minibatches must be between 1 and the batch size {} (num_envs × num_steps), got {}",
+                self.batch_size(),
+                self.num_minibatches
+            ));
+        }
+        if self.update_epochs == 0 {
+            return bad("update_epochs must be at least 1".into());
+        }
+        let positive = [
+            ("learning_rate", self.learning_rate),
+            ("clip_coef", self.clip_coef),
+            ("max_grad_norm", self.max_grad_norm),
+            ("obs_clip", self.obs_clip),
+            ("reward_clip", self.reward_clip),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("{name} must be a positive number, got {v}"));
+            }
+        }
+        for (name, v) in [("gamma", self.gamma), ("gae_lambda", self.gae_lambda)] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return bad(format!("{name} must be between 0 and 1, got {v}"));
+            }
+        }
+        for (name, v) in [("ent_coef", self.ent_coef), ("vf_coef", self.vf_coef)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(format!("{name} must be a non-negative number, got {v}"));
+            }
+        }
+        if let Some(kl) = self.target_kl
+            && !(kl.is_finite() && kl > 0.0)
+        {
+            return bad(format!("target_kl must be a positive number or null, got {kl}"));
+        }
+        Ok(())
+    }
+}
+
+/// Shape of the actor and critic MLPs (the observation and action sizes come from the robot).
+#[derive(Config, Debug, PartialEq)]
+pub struct NetworkConfig {
+    /// Units per hidden layer (default 256, SPEC §8).
+    #[config(default = 256)]
+    pub hidden_size: usize,
+    /// Hidden layers (default 8, SPEC §8).
+    #[config(default = 8)]
+    pub hidden_layers: usize,
+    /// Initial `log σ` of the policy (default 0).
+    #[config(default = 0.0)]
+    pub init_log_std: f64,
+}
+
+impl Default for NetworkConfig {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl NetworkConfig {
+    pub fn validate(&self) -> Result<()> {
+        if self.hidden_size == 0 || self.hidden_layers == 0 {
+            return Err(LearnError::Invalid(format!(
+                "networks need at least one hidden layer of at least one unit, got {} × {}",
+                self.hidden_layers, self.hidden_size
+            )));
+        }
+        if !(self.init_log_std.is_finite() && (-10.0..=2.0).contains(&self.init_log_std)) {
+            return Err(LearnError::Invalid(format!("init_log_std must be in [-10, 2], got {}", self.init_log_std)));
+        }
+        Ok(())
+    }
+}
+
+/// When a training call stops (whichever comes first). At least one must be set.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Budget {
+    /// Wall-clock minutes of this call (`--minutes M`).
+    pub minutes: Option<f64>,
+    /// Total environment steps of the run, counted across resumes (`--steps N`).
+    pub steps: Option<u64>,
+}
+
+impl Budget {
+    pub fn minutes(m: f64) -> Self {
+        Self { minutes: Some(m), steps: None }
+    }
+
+    pub fn steps(n: u64) -> Self {
+        Self { minutes: None, steps: Some(n) }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if self.minutes.is_none() && self.steps.is_none() {
+            return Err(LearnError::Invalid("give a training budget: minutes or steps".into()));
+        }
+        if let Some(m) = self.minutes
+            && !(m.is_finite() && m > 0.0)
+        {
+            return Err(LearnError::Invalid(format!("minutes must be a positive number, got {m}")));
+        }
+        if self.steps == Some(0) {
+            return Err(LearnError::Invalid("steps must be at least 1".into()));
+        }
+        Ok(())
+    }
+}
+
+/// The whole training configuration (`config.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Robot name (`bruce`, `g1`, ...); every track must be for it.
+    pub robot: String,
+    /// Motion ids, in track order. Empty means "take them from the tracks" (filled in by the trainer).
+    #[serde(default)]
+    pub motions: Vec<String>,
+    /// Run seed; every random stream derives from it (default 1).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// The environment for training (default: DR on, paper δ).
+    #[serde(default)]
+    pub env: EnvConfig,
+    #[serde(default)]
+    pub ppo: PpoConfig,
+    #[serde(default)]
+    pub network: NetworkConfig,
+    #[serde(default)]
+    pub aps: ApsConfig,
+    #[serde(default)]
+    pub budget: Budget,
+    /// Write a checkpoint every this many iterations (default 10; also at the end and on cancel).
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: u64,
+    /// Complete checkpoints kept in the run directory (default 2, at least 1).
+    #[serde(default = "default_keep")]
+    pub keep_checkpoints: usize,
+    /// Data directory with the robots (default: `DataDir::resolve(None)`). Not part of what the run means.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub data_dir: Option<PathBuf>,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+fn default_checkpoint_every() -> u64 {
+    10
+}
+
+fn default_keep() -> usize {
+    2
+}
+
+impl TrainConfig {
+    /// Defaults for `robot`, with a budget still to be set.
+    pub fn new(robot: &str) -> Self {
+        Self {
+            robot: robot.to_string(),
+            motions: Vec::new(),
+            seed: default_seed(),
+            env: EnvConfig::default(),
+            ppo: PpoConfig::default(),
+            network: NetworkConfig::default(),
+            aps: ApsConfig::default(),
+            budget: Budget::default(),
+            checkpoint_every: default_checkpoint_every(),
+            keep_checkpoints: default_keep(),
+            data_dir: None,
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if self.robot.is_empty() {
+            return Err(LearnError::Invalid("robot name is empty".into()));
+        }
+        self.env.validate()?;
+        self.ppo.validate()?;
+        self.network.validate()?;
+        self.aps.validate()?;
+        self.budget.validate()?;
+        if self.checkpoint_every == 0 {
+            return Err(LearnError::Invalid("checkpoint_every must be at least 1".into()));
+        }
+        if self.keep_checkpoints == 0 {
+            return Err(LearnError::Invalid("keep_checkpoints must be at least 1".into()));
+        }
+        Ok(())
+    }
+
+    /// The actor's configuration for a robot with `dof` joints and actor observations of `obs_dim`.
+    pub fn actor_config(&self, obs_dim: usize, dof: usize) -> ActorConfig {
+        ActorConfig::new(obs_dim, dof)
+            .with_hidden_size(self.network.hidden_size)
+            .with_hidden_layers(self.network.hidden_layers)
+            .with_init_log_std(self.network.init_log_std)
+            .with_init_seed(crate::rng::derive_seed(self.seed, crate::rng::stream::ACTOR_INIT, 0))
+    }
+
+    /// The critic's configuration for critic observations of `obs_dim`.
+    pub fn critic_config(&self, obs_dim: usize) -> CriticConfig {
+        CriticConfig::new(obs_dim)
+            .with_hidden_size(self.network.hidden_size)
+            .with_hidden_layers(self.network.hidden_layers)
+            .with_init_seed(crate::rng::derive_seed(self.seed, crate::rng::stream::CRITIC_INIT, 0))
+    }
+}

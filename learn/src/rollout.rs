@@ -1,0 +1,244 @@
+//! The training environments: a [`VecEnv`] plus what PPO and the scheduler need around it: the current
+//! observations, each environment's motion and episode bookkeeping, and auto-reset.
+//!
+//! Auto-reset: when an episode ends, the [`Aps`] decides the next clip (a failure retries the same clip;
+//! reaching the end of a clip lengthens it or, for a whole motion, resamples the motion) and the environment
+//! is reset with a fresh seed `derive_seed(run_seed, EPISODES, k)` for the run's `k`-th episode, so seeds
+//! are deterministic from the run seed. Resets run in parallel like steps.
+
+use std::sync::Arc;
+
+use ictrl_sim::env::{DoneReason, EnvConfig, ImitationEnv, RewardTerms, Track, VecEnv};
+use ictrl_sim::physics::RobotTemplate;
+use rayon::prelude::*;
+
+use crate::aps::{Aps, ClipEnd};
+use crate::error::{LearnError, Result};
+use crate::rng::{derive_seed, stream};
+
+/// One environment's current episode.
+#[derive(Debug, Clone, Copy)]
+struct Slot {
+    motion: usize,
+    start_frame: usize,
+    episode_return: f64,
+    episode_length: usize,
+}
+
+/// A finished training episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeRecord {
+    pub motion: usize,
+    pub start_frame: usize,
+    /// Undiscounted sum of raw rewards.
+    pub episode_return: f64,
+    pub episode_length: usize,
+    pub end: DoneReason,
+    /// The robot never fell (SPEC §9 living).
+    pub lived: bool,
+    /// Lived and the root stayed within the success radius (SPEC §9 success).
+    pub success: bool,
+}
+
+/// What one vectorised step returns.
+#[derive(Debug, Clone, Default)]
+pub struct StepBatch {
+    /// Raw rewards, one per environment.
+    pub rewards: Vec<f64>,
+    /// The step ended the environment's episode.
+    pub ended: Vec<bool>,
+    /// For episodes that reached the end of their clip (a time limit): the final critic observation, for
+    /// bootstrapping. `None` for running episodes and failures.
+    pub final_critic_obs: Vec<Option<Vec<f32>>>,
+    pub finished: Vec<EpisodeRecord>,
+    /// Sum of the reward terms over the environments.
+    pub terms: RewardTerms,
+}
+
+/// The vectorised training environments with auto-reset.
+pub struct TrainEnvs {
+    envs: VecEnv,
+    tracks: Vec<Arc<Track>>,
+    aps: Aps,
+    slots: Vec<Slot>,
+    actor_obs: Vec<f32>,
+    critic_obs: Vec<f32>,
+    actor_dim: usize,
+    critic_dim: usize,
+    dof: usize,
+    run_seed: u64,
+    episodes_started: u64,
+}
+
+impl TrainEnvs {
+    /// Builds `num_envs` environments and starts an episode in each: on `env_motions[e]` when given (resume),
+    /// else on a motion sampled by the scheduler. `episodes_started` continues the episode-seed counter.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        template: Arc<RobotTemplate>,
+        config: &EnvConfig,
+        tracks: Vec<Arc<Track>>,
+        mut aps: Aps,
+        num_envs: usize,
+        run_seed: u64,
+        episodes_started: u64,
+        env_motions: Option<&[usize]>,
+    ) -> Result<Self> {
+        if num_envs == 0 {
+            return Err(LearnError::Invalid("num_envs must be at least 1".into()));
+        }
+        if tracks.len() != aps.len() {
+            return Err(LearnError::Invalid("scheduler and track list differ in length".into()));
+        }
+        let envs = (0..num_envs)
+            .map(|_| ImitationEnv::new(template.clone(), config.clone()))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let actor_dim = envs[0].actor_layout().size();
+        let critic_dim = envs[0].critic_layout().size();
+        let dof = template.robot.dof();
+        let motions: Vec<usize> = match env_motions {
+            Some(m) if m.len() == num_envs && m.iter().all(|&i| i < tracks.len()) => m.to_vec(),
+            Some(_) => return Err(LearnError::Invalid("saved environment motions do not fit the run".into())),
+            None => (0..num_envs).map(|_| aps.sample()).collect(),
+        };
+        let slots =
+            motions.iter().map(|&m| Slot { motion: m, start_frame: 0, episode_return: 0.0, episode_length: 0 }).collect();
+        let mut me = Self {
+            envs: VecEnv::new(envs),
+            tracks,
+            aps,
+            slots,
+            actor_obs: vec![0.0; num_envs * actor_dim],
+            critic_obs: vec![0.0; num_envs * critic_dim],
+            actor_dim,
+            critic_dim,
+            dof,
+            run_seed,
+            episodes_started,
+        };
+        let all: Vec<usize> = (0..num_envs).collect();
+        me.reset_envs(&all)?;
+        Ok(me)
+    }
+
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    pub fn actor_dim(&self) -> usize {
+        self.actor_dim
+    }
+
+    pub fn critic_dim(&self) -> usize {
+        self.critic_dim
+    }
+
+    pub fn dof(&self) -> usize {
+        self.dof
+    }
+
+    /// Current actor observations, `[num_envs, actor_dim]` row-major (raw, not normalised).
+    pub fn actor_obs(&self) -> &[f32] {
+        &self.actor_obs
+    }
+
+    /// Current critic observations, `[num_envs, critic_dim]`.
+    pub fn critic_obs(&self) -> &[f32] {
+        &self.critic_obs
+    }
+
+    pub fn aps(&self) -> &Aps {
+        &self.aps
+    }
+
+    /// Episodes started so far in the run (the index of the next episode seed).
+    pub fn episodes_started(&self) -> u64 {
+        self.episodes_started
+    }
+
+    /// The motion each environment is working on.
+    pub fn env_motions(&self) -> Vec<usize> {
+        self.slots.iter().map(|s| s.motion).collect()
+    }
+
+    /// Steps every environment with its row of `actions` (`[num_envs, dof]`), then resets the finished ones.
+    pub fn step(&mut self, actions: &[f32]) -> Result<StepBatch> {
+        let n = self.num_envs();
+        if actions.len() != n * self.dof {
+            return Err(LearnError::Invalid(format!("{} actions for {n} environments of {} joints", actions.len(), self.dof)));
+        }
+        let outputs = self.envs.step(actions);
+        let mut batch = StepBatch {
+            rewards: vec![0.0; n],
+            ended: vec![false; n],
+            final_critic_obs: vec![None; n],
+            ..Default::default()
+        };
+        let mut to_reset = Vec::new();
+        for (e, out) in outputs.into_iter().enumerate() {
+            let out = out?;
+            let slot = &mut self.slots[e];
+            slot.episode_return += out.reward;
+            slot.episode_length += 1;
+            batch.rewards[e] = out.reward;
+            batch.terms.add(&out.terms);
+            self.actor_obs[e * self.actor_dim..(e + 1) * self.actor_dim].copy_from_slice(&out.actor_obs);
+            self.critic_obs[e * self.critic_dim..(e + 1) * self.critic_dim].copy_from_slice(&out.critic_obs);
+            let Some(end) = out.done else { continue };
+            let report = self.envs.envs[e].report();
+            batch.ended[e] = true;
+            batch.finished.push(EpisodeRecord {
+                motion: slot.motion,
+                start_frame: slot.start_frame,
+                episode_return: slot.episode_return,
+                episode_length: slot.episode_length,
+                end,
+                lived: !report.fell,
+                success: report.success,
+            });
+            if end.is_failure() {
+                // Algorithm 1: nothing changes on failure; the same clip is tried again.
+            } else {
+                batch.final_critic_obs[e] = Some(out.critic_obs);
+                if let ClipEnd::Completed { next } = self.aps.on_clip_end(slot.motion, slot.start_frame) {
+                    slot.motion = next;
+                }
+            }
+            to_reset.push(e);
+        }
+        self.reset_envs(&to_reset)?;
+        Ok(batch)
+    }
+
+    /// Starts a new episode in each of `which` (sorted env indices) at its motion's current clip start.
+    fn reset_envs(&mut self, which: &[usize]) -> Result<()> {
+        if which.is_empty() {
+            return Ok(());
+        }
+        let mut plan: Vec<Option<(Arc<Track>, usize, u64)>> = vec![None; self.num_envs()];
+        for &e in which {
+            let slot = &mut self.slots[e];
+            slot.start_frame = self.aps.start_frame(slot.motion);
+            slot.episode_return = 0.0;
+            slot.episode_length = 0;
+            let seed = derive_seed(self.run_seed, stream::EPISODES, self.episodes_started);
+            self.episodes_started += 1;
+            plan[e] = Some((self.tracks[slot.motion].clone(), slot.start_frame, seed));
+        }
+        let results: Vec<_> = self
+            .envs
+            .envs
+            .par_iter_mut()
+            .zip(plan.into_par_iter())
+            .map(|(env, p)| p.map(|(track, start, seed)| env.reset(track, start, seed)))
+            .collect();
+        for (e, r) in results.into_iter().enumerate() {
+            if let Some(r) = r {
+                let obs = r?;
+                self.actor_obs[e * self.actor_dim..(e + 1) * self.actor_dim].copy_from_slice(&obs.actor_obs);
+                self.critic_obs[e * self.critic_dim..(e + 1) * self.critic_dim].copy_from_slice(&obs.critic_obs);
+            }
+        }
+        Ok(())
+    }
+}

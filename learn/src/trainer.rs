@@ -1,0 +1,402 @@
+//! The training loop: budget, logging, checkpoints and resume around [`Ppo::iterate`].
+//!
+//! ```text
+//! train(config, tracks, out_dir, resume, cancel, progress) -> TrainSummary
+//! ```
+//! - `config`: [`TrainConfig`] with a budget (`budget.minutes` of wall time for this call and/or
+//!   `budget.steps` total environment steps of the run).
+//! - `tracks`: the reference motions, all for `config.robot` (from the retargeter).
+//! - `out_dir`: the run directory (see [`crate::checkpoint`]); `metrics.jsonl` there gets one line per
+//!   iteration.
+//! - `resume`: continue the run in `out_dir` from its latest checkpoint (step counter, APS, normalisers,
+//!   optimizer, random streams). The saved config is used, except `budget`, `checkpoint_every`,
+//!   `keep_checkpoints` and `data_dir`, which come from `config`; robot and motions must match.
+//!   Without `resume`, `out_dir` must not hold a run yet.
+//! - `cancel`: raise it (Ctrl-C, the server's cancel) to stop within about a second; the run writes a
+//!   checkpoint and returns normally with [`StopReason::Cancelled`].
+//! - `progress`: called after every iteration with its [`IterationLog`].
+//!
+//! Environments are not serialisable (physics worlds), so a resumed run starts fresh episodes: each
+//! environment restarts the motion it was on, at that motion's current APS start frame.
+
+use std::collections::BTreeMap;
+use std::fs::{self, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use burn::prelude::*;
+use ictrl_robots::{DataDir, Robot};
+use ictrl_sim::env::{ObsLayout, RewardTerms, Track};
+use ictrl_sim::physics::RobotTemplate;
+use serde::{Deserialize, Serialize};
+
+use crate::aps::{Aps, MotionPriority};
+use crate::checkpoint::{self, CHECKPOINT_FORMAT, TrainState};
+use crate::config::TrainConfig;
+use crate::error::{LearnError, Result};
+use crate::eval::check_tracks;
+use crate::ppo::{IterationStats, Ppo};
+use crate::rng::{RngState, derive_seed, stream};
+use crate::rollout::TrainEnvs;
+
+/// The metrics file in the run directory.
+pub const METRICS_FILE: &str = "metrics.jsonl";
+
+/// One iteration's log (CleanRL metric names; see [`IterationLog::metrics`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationLog {
+    pub iteration: u64,
+    pub global_step: u64,
+    /// Training wall time of the run so far, over all calls (s).
+    pub time_s: f64,
+    /// `charts/SPS`, `charts/episodic_return`, `charts/episodic_length` (only when episodes finished),
+    /// `charts/learning_rate`, `losses/policy_loss`, `losses/value_loss`, `losses/entropy`,
+    /// `losses/old_approx_kl`, `losses/approx_kl`, `losses/clipfrac`, `losses/explained_variance`,
+    /// `losses/grad_norm`, `reward/<term>` (mean per step) and `reward/total`, `train/living_rate` and
+    /// `train/success_rate` (over episodes finished in the iteration), `train/episodes`,
+    /// `aps/completions`, `aps/mean_priority`, `aps/mean_start_frac`, `perf/rollout_s`, `perf/learner_s`,
+    /// `perf/iteration_SPS`.
+    pub metrics: BTreeMap<String, f64>,
+    /// The scheduler's state (`[{motion, frames, N, P, S}]`).
+    pub aps: Vec<MotionPriority>,
+    /// The checkpoint written after this iteration, if one was.
+    pub checkpoint: Option<PathBuf>,
+}
+
+/// One line of `metrics.jsonl`: the log without the APS table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct MetricsLine {
+    iteration: u64,
+    global_step: u64,
+    time_s: f64,
+    #[serde(flatten)]
+    metrics: BTreeMap<String, f64>,
+}
+
+/// Why training stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    Budget,
+    Cancelled,
+}
+
+/// What a training call did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainSummary {
+    pub run_dir: PathBuf,
+    /// The latest checkpoint directory.
+    pub checkpoint: Option<PathBuf>,
+    pub stop: StopReason,
+    /// Iterations and environment steps of the run (including earlier calls when resumed).
+    pub iterations: u64,
+    pub global_step: u64,
+    /// Environment steps per second of this call, end to end (rollout + learning + logging).
+    pub sps: f64,
+    pub last: Option<IterationLog>,
+}
+
+/// Trains a policy; see the module docs for the arguments.
+pub fn train(
+    config: TrainConfig,
+    tracks: Vec<Arc<Track>>,
+    out_dir: &Path,
+    resume: bool,
+    cancel: Arc<AtomicBool>,
+    mut progress: impl FnMut(&IterationLog),
+) -> Result<TrainSummary> {
+    config.validate()?;
+    check_tracks(&config.robot, &tracks)?;
+    let motions: Vec<(String, usize)> = tracks.iter().map(|t| (t.motion.clone(), t.len())).collect();
+    let motion_ids: Vec<String> = motions.iter().map(|(m, _)| m.clone()).collect();
+    if !config.motions.is_empty() && config.motions != motion_ids {
+        return Err(LearnError::Invalid(format!(
+            "config lists motions {:?} but the tracks are {:?}",
+            config.motions, motion_ids
+        )));
+    }
+    let data = DataDir::resolve(config.data_dir.as_deref())?;
+    let robot = Arc::new(Robot::load(&data, &config.robot)?);
+    let template = Arc::new(RobotTemplate::new(robot.clone())?);
+    let dof = robot.dof();
+    let (actor_dim, critic_dim) = (ObsLayout::actor(dof).size(), ObsLayout::critic(dof).size());
+    let joints: Vec<String> = robot.model.joints.iter().map(|j| j.name.clone()).collect();
+    let device = Device::flex();
+
+    // Fresh run or resume.
+    let existing = checkpoint::read_latest(out_dir)?;
+    let (run_config, mut ppo, aps, mut state) = if resume {
+        let ckpt = checkpoint::load(out_dir)?;
+        let saved = &ckpt.config;
+        if saved.robot != config.robot {
+            return Err(LearnError::Mismatch {
+                path: ckpt.dir.clone(),
+                detail: format!("the run trains {}, not {}", saved.robot, config.robot),
+            });
+        }
+        if saved.motions != motion_ids {
+            return Err(LearnError::Mismatch {
+                path: ckpt.dir.clone(),
+                detail: format!("the run trains motions {:?}, the tracks given are {:?}", saved.motions, motion_ids),
+            });
+        }
+        let run_config = TrainConfig {
+            budget: config.budget.clone(),
+            checkpoint_every: config.checkpoint_every,
+            keep_checkpoints: config.keep_checkpoints,
+            data_dir: config.data_dir.clone(),
+            ..saved.clone()
+        };
+        run_config.validate()?;
+        let ppo = checkpoint::restore_ppo(
+            &ckpt,
+            &run_config.actor_config(actor_dim, dof),
+            &run_config.critic_config(critic_dim),
+            &device,
+        )?;
+        let aps = Aps::from_state(ckpt.state.aps.clone(), &motions)?;
+        truncate_metrics(out_dir, ckpt.state.iteration)?;
+        (run_config, ppo, aps, ckpt.state)
+    } else {
+        if existing.is_some() {
+            return Err(LearnError::Invalid(format!(
+                "{} already holds a run; resume it or choose another directory",
+                out_dir.display()
+            )));
+        }
+        let run_config = TrainConfig { motions: motion_ids.clone(), ..config.clone() };
+        let ppo = Ppo::new(
+            run_config.ppo.clone(),
+            &run_config.actor_config(actor_dim, dof),
+            &run_config.critic_config(critic_dim),
+            run_config.seed,
+            &device,
+        )?;
+        let aps = Aps::new(&motions, run_config.aps.clone(), derive_seed(run_config.seed, stream::APS, 0))?;
+        let state = TrainState {
+            format: CHECKPOINT_FORMAT,
+            iteration: 0,
+            global_step: 0,
+            elapsed_s: 0.0,
+            episodes_started: 0,
+            env_motions: Vec::new(),
+            actor_norm: ppo.actor_norm.clone(),
+            critic_norm: ppo.critic_norm.clone(),
+            reward_scaler: ppo.reward_scaler.clone(),
+            aps: aps.state(),
+            action_rng: RngState::capture(&ppo.action_rng),
+            minibatch_rng: RngState::capture(&ppo.minibatch_rng),
+        };
+        (run_config, ppo, aps, state)
+    };
+    fs::create_dir_all(out_dir).map_err(LearnError::io(format!("creating {}", out_dir.display())))?;
+
+    let env_motions = (!state.env_motions.is_empty()).then_some(state.env_motions.as_slice());
+    let mut envs = TrainEnvs::new(
+        template,
+        &run_config.env,
+        tracks,
+        aps,
+        run_config.ppo.num_envs,
+        run_config.seed,
+        state.episodes_started,
+        env_motions,
+    )?;
+
+    let start = Instant::now();
+    let elapsed_before = state.elapsed_s;
+    let first_step = state.global_step;
+    let mut last_log = None;
+    let mut saved_iteration = existing.filter(|_| resume).map(|l| l.iteration);
+    let mut checkpoint_dir = if resume { checkpoint::latest_dir(out_dir)? } else { None };
+    let budget = run_config.budget.clone();
+    let stop = loop {
+        let minutes = start.elapsed().as_secs_f64() / 60.0;
+        if budget.steps.is_some_and(|n| state.global_step >= n) || budget.minutes.is_some_and(|m| minutes >= m) {
+            break StopReason::Budget;
+        }
+        if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+            break StopReason::Cancelled;
+        }
+        let lr = learning_rate(&run_config, state.global_step, minutes);
+        let Some(stats) = ppo.iterate(&mut envs, lr, &cancel)? else { break StopReason::Cancelled };
+        state.iteration += 1;
+        state.global_step += stats.env_steps as u64;
+        state.elapsed_s = elapsed_before + start.elapsed().as_secs_f64();
+        let mut log = iteration_log(&state, &stats, &envs, lr, start.elapsed().as_secs_f64(), first_step);
+        if state.iteration % run_config.checkpoint_every == 0 || stats.cancelled {
+            let dir = save(out_dir, &run_config, &ppo, &envs, &mut state, &joints)?;
+            saved_iteration = Some(state.iteration);
+            checkpoint_dir = Some(dir.clone());
+            log.checkpoint = Some(dir);
+        }
+        append_metrics(out_dir, &log)?;
+        progress(&log);
+        last_log = Some(log);
+        if stats.cancelled {
+            break StopReason::Cancelled;
+        }
+    };
+    if saved_iteration != Some(state.iteration) || checkpoint_dir.is_none() {
+        state.elapsed_s = elapsed_before + start.elapsed().as_secs_f64();
+        checkpoint_dir = Some(save(out_dir, &run_config, &ppo, &envs, &mut state, &joints)?);
+    }
+    let secs = start.elapsed().as_secs_f64().max(1e-9);
+    Ok(TrainSummary {
+        run_dir: out_dir.to_path_buf(),
+        checkpoint: checkpoint_dir,
+        stop,
+        iterations: state.iteration,
+        global_step: state.global_step,
+        sps: (state.global_step - first_step) as f64 / secs,
+        last: last_log,
+    })
+}
+
+/// The learning rate for this iteration: constant, or linearly annealed over the budget.
+fn learning_rate(config: &TrainConfig, global_step: u64, minutes: f64) -> f64 {
+    let lr = config.ppo.learning_rate;
+    if !config.ppo.anneal_lr {
+        return lr;
+    }
+    let mut done = 0.0f64;
+    if let Some(n) = config.budget.steps {
+        done = done.max(global_step as f64 / n as f64);
+    }
+    if let Some(m) = config.budget.minutes {
+        done = done.max(minutes / m);
+    }
+    lr * (1.0 - done).clamp(0.0, 1.0)
+}
+
+/// Captures the learner and scheduler into `state` and writes a checkpoint.
+fn save(
+    out_dir: &Path,
+    config: &TrainConfig,
+    ppo: &Ppo,
+    envs: &TrainEnvs,
+    state: &mut TrainState,
+    joints: &[String],
+) -> Result<PathBuf> {
+    state.episodes_started = envs.episodes_started();
+    state.env_motions = envs.env_motions();
+    state.actor_norm = ppo.actor_norm.clone();
+    state.critic_norm = ppo.critic_norm.clone();
+    state.reward_scaler = ppo.reward_scaler.clone();
+    state.aps = envs.aps().state();
+    state.action_rng = RngState::capture(&ppo.action_rng);
+    state.minibatch_rng = RngState::capture(&ppo.minibatch_rng);
+    checkpoint::save(out_dir, config, ppo, state, joints.to_vec())
+}
+
+fn iteration_log(
+    state: &TrainState,
+    stats: &IterationStats,
+    envs: &TrainEnvs,
+    lr: f64,
+    call_s: f64,
+    first_step: u64,
+) -> IterationLog {
+    let mut m = BTreeMap::new();
+    let mut put = |k: &str, v: f64| {
+        if v.is_finite() {
+            m.insert(k.to_string(), v);
+        }
+    };
+    put("charts/SPS", (state.global_step - first_step) as f64 / call_s.max(1e-9));
+    put("charts/learning_rate", lr);
+    let f = &stats.finished;
+    if !f.is_empty() {
+        let n = f.len() as f64;
+        put("charts/episodic_return", f.iter().map(|e| e.episode_return).sum::<f64>() / n);
+        put("charts/episodic_length", f.iter().map(|e| e.episode_length as f64).sum::<f64>() / n);
+        put("train/living_rate", f.iter().filter(|e| e.lived).count() as f64 / n);
+        put("train/success_rate", f.iter().filter(|e| e.success).count() as f64 / n);
+    }
+    put("train/episodes", f.len() as f64);
+    let u = &stats.update;
+    put("losses/policy_loss", u.policy_loss);
+    put("losses/value_loss", u.value_loss);
+    put("losses/entropy", u.entropy);
+    put("losses/old_approx_kl", u.old_approx_kl);
+    put("losses/approx_kl", u.approx_kl);
+    put("losses/clipfrac", u.clipfrac);
+    put("losses/explained_variance", u.explained_variance);
+    put("losses/grad_norm", u.grad_norm);
+    put("losses/epochs", u.epochs as f64);
+    for (name, v) in RewardTerms::NAMES.iter().zip(stats.reward_terms.values()) {
+        put(&format!("reward/{name}"), v);
+    }
+    put("reward/total", stats.reward_mean);
+    let (completions, priority, start) = envs.aps().summary();
+    put("aps/completions", completions as f64);
+    put("aps/mean_priority", priority);
+    put("aps/mean_start_frac", start);
+    put("perf/rollout_s", stats.rollout_s);
+    put("perf/learner_s", stats.learner_s);
+    put("perf/iteration_SPS", stats.env_steps as f64 / (stats.rollout_s + stats.learner_s).max(1e-9));
+    IterationLog {
+        iteration: state.iteration,
+        global_step: state.global_step,
+        time_s: state.elapsed_s,
+        metrics: m,
+        aps: envs.aps().motions().to_vec(),
+        checkpoint: None,
+    }
+}
+
+/// Appends one line to `metrics.jsonl`.
+fn append_metrics(out_dir: &Path, log: &IterationLog) -> Result<()> {
+    let line = MetricsLine {
+        iteration: log.iteration,
+        global_step: log.global_step,
+        time_s: log.time_s,
+        metrics: log.metrics.clone(),
+    };
+    let text = serde_json::to_string(&line).map_err(|e| LearnError::Invalid(format!("metrics line: {e}")))?;
+    let path = out_dir.join(METRICS_FILE);
+    let mut f = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(LearnError::io(format!("opening {}", path.display())))?;
+    writeln!(f, "{text}").map_err(LearnError::io(format!("writing {}", path.display())))
+}
+
+/// Drops metrics lines of iterations after `iteration` (logged by a call that crashed before its next
+/// checkpoint), so a resumed run's log has each iteration once.
+fn truncate_metrics(out_dir: &Path, iteration: u64) -> Result<()> {
+    let path = out_dir.join(METRICS_FILE);
+    let Ok(text) = fs::read_to_string(&path) else { return Ok(()) };
+    let kept: Vec<&str> = text
+        .lines()
+        .filter(|l| serde_json::from_str::<MetricsLine>(l).is_ok_and(|m| m.iteration <= iteration))
+        .collect();
+    if kept.len() == text.lines().count() {
+        return Ok(());
+    }
+    let tmp = out_dir.join(format!(".{METRICS_FILE}.tmp-{}", std::process::id()));
+    let mut body = kept.join("\n");
+    if !body.is_empty() {
+        body.push('\n');
+    }
+    fs::write(&tmp, body).map_err(LearnError::io(format!("writing {}", tmp.display())))?;
+    fs::rename(&tmp, &path).map_err(LearnError::io(format!("replacing {}", path.display())))
+}
+
+/// Reads `metrics.jsonl` of a run as `(iteration, global_step, metrics)` rows.
+pub fn read_metrics(run_dir: &Path) -> Result<Vec<(u64, u64, BTreeMap<String, f64>)>> {
+    let path = run_dir.join(METRICS_FILE);
+    let text = fs::read_to_string(&path).map_err(LearnError::io(format!("reading {}", path.display())))?;
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            serde_json::from_str::<MetricsLine>(l)
+                .map(|m| (m.iteration, m.global_step, m.metrics))
+                .map_err(|e| checkpoint::record_error(&path, e))
+        })
+        .collect()
+}

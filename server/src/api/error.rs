@@ -1,0 +1,80 @@
+//! The one API error type: JSON `{error, detail}` with the right status. A 4xx says what was wrong; a 500
+//! says nothing internal (the cause goes to the log).
+
+use axum::Json;
+use axum::extract::rejection::JsonRejection;
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use serde_json::json;
+
+#[derive(Debug)]
+pub enum AppError {
+    BadRequest(String),
+    NotFound(String),
+    Conflict(String),
+    TooLarge(String),
+    Internal(anyhow::Error),
+}
+
+impl AppError {
+    pub fn bad(detail: impl Into<String>) -> Self {
+        AppError::BadRequest(detail.into())
+    }
+
+    pub fn not_found(detail: impl Into<String>) -> Self {
+        AppError::NotFound(detail.into())
+    }
+}
+
+impl IntoResponse for AppError {
+    fn into_response(self) -> Response {
+        let (status, kind, detail) = match self {
+            AppError::BadRequest(d) => (StatusCode::BAD_REQUEST, "bad_request", d),
+            AppError::NotFound(d) => (StatusCode::NOT_FOUND, "not_found", d),
+            AppError::Conflict(d) => (StatusCode::CONFLICT, "conflict", d),
+            AppError::TooLarge(d) => (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large", d),
+            AppError::Internal(e) => {
+                tracing::error!("internal error: {e:#}");
+                (StatusCode::INTERNAL_SERVER_ERROR, "internal", "internal server error".to_string())
+            }
+        };
+        (status, Json(json!({ "error": kind, "detail": detail }))).into_response()
+    }
+}
+
+impl From<anyhow::Error> for AppError {
+    fn from(e: anyhow::Error) -> Self {
+        AppError::Internal(e)
+    }
+}
+
+impl From<JsonRejection> for AppError {
+    fn from(r: JsonRejection) -> Self {
+        if r.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            AppError::TooLarge(r.body_text())
+        } else {
+            AppError::BadRequest(r.body_text())
+        }
+    }
+}
+
+impl From<ictrl_sim::SimError> for AppError {
+    fn from(e: ictrl_sim::SimError) -> Self {
+        match e {
+            ictrl_sim::SimError::Invalid(d) => AppError::BadRequest(d),
+            other => AppError::Internal(other.into()),
+        }
+    }
+}
+
+pub type ApiResult<T> = Result<T, AppError>;
+
+/// Checks an id from a URL or body: `[A-Za-z0-9_.-]{1,64}`, not `.` or `..`, so it can never be a path.
+pub fn check_id(kind: &str, id: &str) -> ApiResult<()> {
+    let ok = !id.is_empty()
+        && id.len() <= 64
+        && id != "."
+        && id != ".."
+        && id.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    if ok { Ok(()) } else { Err(AppError::bad(format!("invalid {kind} id '{id}'"))) }
+}

@@ -1,0 +1,53 @@
+//! The HTTP/WebSocket API (`docs/API.md`) and the static browser client.
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use axum::response::IntoResponse;
+use axum::routing::get;
+use axum::Json;
+use tower_http::services::ServeDir;
+use utoipa::OpenApi;
+
+pub mod error;
+pub mod json;
+mod motions;
+mod robots;
+pub mod state;
+
+pub use state::{AppState, ServerConfig};
+
+/// Largest accepted request body (bytes).
+pub const MAX_BODY_BYTES: usize = 64 * 1024;
+
+#[derive(OpenApi)]
+#[openapi(
+    info(title = "ictrl", description = "I-CTRL trainer and visualiser: robots, motions, rollouts, jobs. See docs/API.md."),
+    paths(
+        robots::robots_list, robots::robots_get, robots::robots_file,
+        motions::motions_list, motions::motions_get, motions::motions_human,
+    )
+)]
+pub struct ApiDoc;
+
+/// The whole application: `/api/...` plus the browser client at `/`.
+pub fn app(state: AppState) -> Router {
+    let web = ServeDir::new(&state.inner.config.web_dir);
+    let api = Router::new()
+        .merge(robots::router())
+        .merge(motions::router())
+        .route("/openapi.json", get(openapi_json))
+        .fallback(api_not_found);
+    Router::new()
+        .nest("/api", api)
+        .fallback_service(web)
+        .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
+        .with_state(state)
+}
+
+async fn openapi_json() -> impl IntoResponse {
+    Json(ApiDoc::openapi())
+}
+
+async fn api_not_found(uri: axum::http::Uri) -> error::AppError {
+    error::AppError::not_found(format!("no API endpoint {}", uri.path()))
+}

@@ -1,0 +1,85 @@
+//! `/api/robots`: the robots, their joints and their URDF files.
+
+use std::path::{Component, Path};
+
+use axum::Json;
+use axum::extract::{Path as UrlPath, State};
+use axum::http::header;
+use axum::response::IntoResponse;
+use axum::routing::get;
+use axum::Router;
+use serde_json::{Value, json};
+
+use super::error::{AppError, ApiResult};
+use super::state::AppState;
+use crate::commands::robots::robot_summary;
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/robots", get(robots_list))
+        .route("/robots/{name}", get(robots_get))
+        .route("/robots/{name}/files/{*path}", get(robots_file))
+}
+
+/// All robots.
+#[utoipa::path(get, path = "/api/robots", responses((status = 200, description = "robot summaries")))]
+pub async fn robots_list(State(state): State<AppState>) -> Json<Vec<Value>> {
+    Json(state.inner.robots.values().map(|r| robot_summary(&r.robot)).collect())
+}
+
+/// One robot with its joints, gains and URDF URL.
+#[utoipa::path(get, path = "/api/robots/{name}", params(("name" = String, Path, description = "robot name")),
+    responses((status = 200, description = "robot detail"), (status = 404, description = "unknown robot")))]
+pub async fn robots_get(State(state): State<AppState>, UrlPath(name): UrlPath<String>) -> ApiResult<Json<Value>> {
+    let entry = state.robot(&name)?;
+    let robot = &entry.robot;
+    let mut v = robot_summary(robot);
+    let joints: Vec<Value> = robot
+        .model
+        .joints
+        .iter()
+        .zip(&robot.gains)
+        .map(|(j, g)| {
+            json!({"name": j.name, "group": j.group.as_str(), "lower_rad": j.lower_rad, "upper_rad": j.upper_rad,
+                   "effort_nm": j.effort_nm, "kp": g.kp, "kd": g.kd})
+        })
+        .collect();
+    let urdf_file = Path::new(&robot.config.urdf).file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    v["joints"] = json!(joints);
+    v["links"] = json!(robot.model.links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>());
+    v["default_q_rad"] = json!(robot.default_q_rad);
+    v["urdf_url"] = json!(format!("/api/robots/{name}/files/{urdf_file}"));
+    v["torso_link"] = json!(robot.config.torso_link);
+    v["feet"] = json!([robot.config.left_foot, robot.config.right_foot]);
+    Ok(Json(v))
+}
+
+/// A file of the robot's folder (URDF or mesh), read-only; no path may leave the folder.
+#[utoipa::path(get, path = "/api/robots/{name}/files/{path}", params(("name" = String, Path), ("path" = String, Path)),
+    responses((status = 200, description = "file bytes"), (status = 400, description = "bad path"), (status = 404)))]
+pub async fn robots_file(
+    State(state): State<AppState>,
+    UrlPath((name, path)): UrlPath<(String, String)>,
+) -> ApiResult<impl IntoResponse> {
+    let entry = state.robot(&name)?;
+    let rel = Path::new(&path);
+    if !rel.components().all(|c| matches!(c, Component::Normal(_))) {
+        return Err(AppError::bad(format!("invalid file path '{path}'")));
+    }
+    let dir = entry.robot.urdf_dir();
+    let full = dir.join(rel);
+    let (Ok(full), Ok(dir)) = (full.canonicalize(), dir.canonicalize()) else {
+        return Err(AppError::not_found(format!("no file '{path}' for robot {name}")));
+    };
+    if !full.starts_with(&dir) || !full.is_file() {
+        return Err(AppError::not_found(format!("no file '{path}' for robot {name}")));
+    }
+    let bytes = tokio::fs::read(&full).await.map_err(|e| AppError::Internal(e.into()))?;
+    let mime = match full.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("urdf") | Some("xml") | Some("dae") => "application/xml",
+        Some("jpg") | Some("jpeg") => "image/jpeg",
+        Some("png") => "image/png",
+        _ => "application/octet-stream",
+    };
+    Ok(([(header::CONTENT_TYPE, mime), (header::CACHE_CONTROL, "max-age=3600")], bytes))
+}

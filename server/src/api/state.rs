@@ -1,0 +1,72 @@
+//! Shared server state: the data directory, loaded robots, the motion library and the live sessions.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use ictrl_motions::MotionLibrary;
+use ictrl_robots::{DataDir, Robot, robot_names};
+use ictrl_sim::physics::RobotTemplate;
+
+use super::error::{AppError, ApiResult};
+
+/// Settings the server starts with.
+#[derive(Debug, Clone)]
+pub struct ServerConfig {
+    pub data: DataDir,
+    /// Where checkpoints live (default `checkpoints/` of the checkout).
+    pub checkpoints_dir: PathBuf,
+    /// The browser client (default `web/` of the checkout).
+    pub web_dir: PathBuf,
+    /// Where rollout recordings are written.
+    pub recordings_dir: PathBuf,
+}
+
+/// One robot, loaded.
+pub struct RobotEntry {
+    pub robot: Arc<Robot>,
+    pub template: Arc<RobotTemplate>,
+}
+
+pub struct Inner {
+    pub config: ServerConfig,
+    pub robots: BTreeMap<String, RobotEntry>,
+    pub library: MotionLibrary,
+}
+
+/// The state every handler gets (cheap to clone).
+#[derive(Clone)]
+pub struct AppState {
+    pub inner: Arc<Inner>,
+}
+
+impl AppState {
+    /// Loads every robot and the motion library.
+    pub fn new(config: ServerConfig) -> Result<Self> {
+        let mut robots = BTreeMap::new();
+        for name in robot_names() {
+            let robot = Arc::new(Robot::load(&config.data, name).with_context(|| format!("loading robot {name}"))?);
+            let template = Arc::new(RobotTemplate::new(robot.clone())?);
+            robots.insert(name.to_string(), RobotEntry { robot, template });
+        }
+        let library = MotionLibrary::load(&config.data.motions_dir())?;
+        std::fs::create_dir_all(&config.recordings_dir)
+            .with_context(|| format!("creating {}", config.recordings_dir.display()))?;
+        Ok(Self { inner: Arc::new(Inner { config, robots, library }) })
+    }
+
+    pub fn robot(&self, name: &str) -> ApiResult<&RobotEntry> {
+        super::error::check_id("robot", name)?;
+        self.inner.robots.get(name).ok_or_else(|| {
+            AppError::not_found(format!(
+                "unknown robot '{name}'; known: {}",
+                self.inner.robots.keys().cloned().collect::<Vec<_>>().join(", ")
+            ))
+        })
+    }
+
+    pub fn library(&self) -> &MotionLibrary {
+        &self.inner.library
+    }
+}

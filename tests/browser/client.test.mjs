@@ -1,0 +1,190 @@
+// End-to-end: the browser client against a running `ictrl serve` (ICTRL_URL), in Debian's chromium.
+// One page goes through what a researcher does, in order: load, see a robot, see all five, find a motion by its
+// text, start a rollout, change δ while it plays, record it. Screenshots of each step go to
+// tests/artifacts/screenshots/.
+
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { after, before, describe, test } from 'node:test';
+
+import {
+  ARTIFACTS, getJson, imageStats, launch, openClient, openPage, pickMotion, recordWebSockets, screenshot, serverUrl,
+  settle, until,
+} from './helpers.mjs';
+
+describe('browser client', () => {
+  let browser;
+  let page;
+  let errors;
+  let ws;
+  let robots;
+  let motion;
+  let robotDetail;
+
+  const rolloutFrames = () => ws.received.filter((r) => /\/api\/rollouts\/[^/]+\/ws$/.test(r.url) && r.msg.type === 'frame');
+
+  before(async () => {
+    serverUrl(); // fails here, with the reason, when ICTRL_URL is unset
+    robots = await getJson('/api/robots');
+    motion = await pickMotion();
+    browser = await launch();
+    ({ page, errors } = await openPage(browser));
+    ws = recordWebSockets(page);
+  });
+
+  after(async () => {
+    await browser?.close();
+  });
+
+  test('the page loads with no console errors', { timeout: 120_000 }, async () => {
+    await openClient(page);
+    await settle(page);
+    await screenshot(page, '01-page-loaded');
+    assert.deepEqual(errors, [], 'console errors while loading');
+    const options = await page.$$eval('#robot-select option', (os) => os.map((o) => o.value));
+    assert.deepEqual(options, robots.map((r) => r.name), 'the robot picker lists every robot');
+    assert.equal(await page.textContent('#server-status'), 'server connected');
+    const listed = await page.locator('#motion-list li').count();
+    assert.ok(listed > 0, 'the motion library lists clips');
+    robotDetail = await getJson(`/api/robots/${await page.inputValue('#robot-select')}`);
+  });
+
+  test('a robot renders, and two poses give different images', { timeout: 60_000 }, async () => {
+    const meshes = await page.evaluate(() => {
+      let n = 0;
+      window.ictrl.viewer.exe.robot.traverse((o) => { if (o.isMesh) n++; });
+      return n;
+    });
+    assert.ok(meshes > 0, 'the robot has meshes');
+    const canvas = page.locator('#viewer-canvas');
+    const first = await screenshot(canvas, '02-robot-default-pose');
+
+    await page.click('.pose-panel summary');
+    const sliders = page.locator('#pose-sliders input[type=range]');
+    assert.equal(await sliders.count(), robotDetail.joints.length, 'one slider per actuated joint');
+    for (let i = 0; i < Math.min(robotDetail.joints.length, 10); i++) {
+      await sliders.nth(i).focus();
+      await page.keyboard.press('End'); // each joint to its upper limit
+    }
+    await settle(page);
+    const second = await screenshot(canvas, '03-robot-posed');
+    await page.screenshot({ path: path.join(ARTIFACTS, 'screenshots', '03-robot-posed-page.png') });
+
+    const { stats, changed } = await imageStats(page, [first, second]);
+    assert.ok(stats[0].width > 200 && stats[0].height > 200, `canvas is ${stats[0].width}×${stats[0].height}`);
+    assert.ok(stats[0].foreground > 0.03, `the canvas is not blank (${(stats[0].foreground * 100).toFixed(1)} % foreground)`);
+    assert.ok(stats[0].colours > 50, `the canvas shows shading (${stats[0].colours} colours)`);
+    assert.ok(changed[0] > 0.003, `two poses give different images (${(changed[0] * 100).toFixed(2)} % of pixels changed)`);
+
+    await page.click('#pose-reset');
+    await page.click('.pose-panel summary');
+  });
+
+  test('all the robots load from their URDFs and meshes, and one can be picked', { timeout: 240_000 }, async () => {
+    await page.click('#opt-lineup');
+    await page.waitForFunction((n) => document.querySelector('#viewer').dataset.lineup === String(n)
+      && document.querySelector('#viewer-loading').hidden, robots.length, { timeout: 220_000 });
+    await settle(page, 500);
+    await screenshot(page, '04-robots-lineup');
+    const labels = await page.$$eval('.viewer-label', (ls) => ls.map((l) => l.dataset.robot));
+    assert.deepEqual(labels, robots.map((r) => r.name));
+    const meshCounts = await page.evaluate(() => window.ictrl.viewer.lineup.instances.map((inst) => {
+      let n = 0;
+      inst.robot.traverse((o) => { if (o.isMesh) n++; });
+      return [inst.detail.name, n];
+    }));
+    for (const [name, n] of meshCounts) assert.ok(n > 0, `${name} has meshes`);
+    assert.deepEqual(errors, [], 'console errors while loading the robots');
+
+    // back to one robot, picked with the robot picker (the first: the smallest and fastest to simulate)
+    await page.click('#opt-lineup');
+    const pick = robots[0].name;
+    await page.selectOption('#robot-select', robots.at(-1).name);
+    await page.waitForFunction((n) => document.querySelector('#viewer').dataset.robot === n, robots.at(-1).name);
+    await page.selectOption('#robot-select', pick);
+    await page.waitForFunction((n) => document.querySelector('#viewer').dataset.robot === n
+      && document.querySelector('#viewer-loading').hidden, pick, { timeout: 60_000 });
+    robotDetail = await getJson(`/api/robots/${pick}`);
+  });
+
+  test('pick a motion by searching its text', { timeout: 60_000 }, async () => {
+    const text = motion.texts[0];
+    await page.fill('#motion-search', text);
+    await page.waitForFunction((id) => [...document.querySelectorAll('#motion-list li')].slice(0, 3)
+      .some((li) => li.dataset.motion === id), motion.id, { timeout: 20_000 });
+    const marks = await page.locator('#motion-list li mark').count();
+    assert.ok(marks > 0, 'the searched words are highlighted');
+    await page.click(`#motion-list li[data-motion="${motion.id}"]`);
+    await page.waitForSelector('#motion-detail:not([hidden])');
+    assert.match(await page.textContent('#motion-detail'), new RegExp(motion.id));
+    assert.ok((await page.textContent('#motion-detail')).includes(text), 'the detail shows the description');
+    await page.waitForFunction(() => /^human preview:/.test(document.querySelector('#preview-status')?.textContent ?? ''),
+      null, { timeout: 30_000 });
+    await settle(page, 400);
+    await screenshot(page, '05-motion-searched');
+    assert.equal(await page.isEnabled('#ro-start'), true, 'a rollout can be started');
+  });
+
+  test('start a rollout and see frames arrive', { timeout: 120_000 }, async () => {
+    await page.selectOption('#play-speed', '0.5'); // slower than real time: room to move a slider while it plays
+    await page.selectOption('#ro-policy', 'zero');
+    await page.click('#ro-start');
+    await until(() => rolloutFrames().length >= 10, { timeoutMs: 90_000, what: '10 rollout frames' });
+    const f = rolloutFrames().at(-1).msg;
+    const n = robotDetail.joints.length;
+    assert.equal(f.ref.q.length, n, 'ref.q has one angle per joint');
+    assert.equal(f.exe.q.length, n, 'exe.q has one angle per joint');
+    assert.equal(f.exe.root_quat_wxyz.length, 4);
+    assert.equal(f.exe.root_pos.length, 3);
+    const shown1 = Number(await page.getAttribute('#hud', 'data-frame'));
+    await page.waitForFunction((k) => Number(document.querySelector('#hud').dataset.frame) > k, shown1, { timeout: 20_000 });
+    const received = Number(await page.getAttribute('#hud', 'data-frames-received'));
+    assert.ok(received >= 10, `the client counted ${received} frames`);
+    await settle(page, 200);
+    await screenshot(page, '06-rollout-streaming');
+  });
+
+  test('moving a δ slider changes the running rollout', { timeout: 120_000 }, async () => {
+    if ((await page.getAttribute('#hud', 'data-state')) !== 'playing') {
+      // the clip ended while the browser was busy (software rendering is slow): start another rollout
+      const since = Date.now();
+      await page.click('#ro-start');
+      await until(() => rolloutFrames().filter((r) => r.at > since).length >= 5, { timeoutMs: 60_000, what: 'frames of a new rollout' });
+    }
+    const sentBefore = ws.sent.length;
+    const max = Number(await page.getAttribute('#delta-legs', 'max'));
+    await page.focus('#delta-legs');
+    await page.keyboard.press('End');
+    assert.equal(await page.inputValue('#delta-legs'), String(max));
+    const sent = await until(() => ws.sent.slice(sentBefore).find((s) => s.msg.type === 'set_delta' && s.msg.legs_deg === max),
+      { timeoutMs: 5_000, what: 'a set_delta message' });
+    assert.equal(typeof sent.msg.torso_deg, 'number');
+    assert.equal(typeof sent.msg.arms_deg, 'number');
+    // the stream reports the new bound in its next frames
+    await until(() => rolloutFrames().some((r) => r.msg.delta?.legs_deg === max), { timeoutMs: 20_000, what: `frames with δ legs = ${max}°` });
+    await page.waitForFunction((v) => document.querySelector('#stream-delta').dataset.legs === String(v), max, { timeout: 20_000 });
+    await settle(page, 200);
+    await screenshot(page, '07-delta-changed');
+  });
+
+  test('record the rollout as .rrd and download it', { timeout: 180_000 }, async () => {
+    const [download] = await Promise.all([
+      page.waitForEvent('download', { timeout: 170_000 }),
+      page.click('#ro-rrd'),
+    ]);
+    const name = download.suggestedFilename();
+    assert.match(name, /\.rrd$/);
+    const file = path.join(ARTIFACTS, name);
+    await download.saveAs(file);
+    const bytes = fs.readFileSync(file);
+    assert.ok(bytes.length > 100, `the recording has ${bytes.length} bytes`);
+    assert.equal(bytes.subarray(0, 4).toString('latin1'), 'RRF2', 'a rerun .rrd file starts with RRF2');
+    await settle(page, 200);
+    await screenshot(page, '08-recording-downloaded');
+  });
+
+  test('no console errors in the whole session', () => {
+    assert.deepEqual(errors, []);
+  });
+});

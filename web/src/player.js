@@ -1,0 +1,485 @@
+// Rollout player: starts a rollout (POST /api/rollouts), plays its WebSocket stream into the viewer with
+// latest-frame-wins (a message only replaces `latest`; the animation frame applies whatever is newest), and sends
+// the live controls: play / pause / seek / speed / restart, δ per group and noise. Also the live errors, the
+// final metrics, the .rrd download and the joint sliders of the idle robot.
+
+import { rolloutsApi, ApiError } from './api.js';
+import { LiveChart } from './charts.js';
+import { $, el, fmt, fmtCount, fmtMetric, fmtPercent, throttle, toast } from './ui.js';
+
+const GROUPS = ['legs', 'torso', 'arms'];
+const GROUP_COLORS = { legs: '#2f7fd8', torso: '#29a36a', arms: '#e4572e' };
+const DEG = Math.PI / 180;
+
+export class Player extends EventTarget {
+  constructor(viewer) {
+    super();
+    this.viewer = viewer;
+    this.robot = null; // GET /api/robots/{name}
+    this.motion = null; // the selected library entry
+    this.rollout = null; // {id, ws, spec, frames, state, recording}
+    this.latest = null; // newest frame message (latest frame wins)
+    this.applied = null;
+    this.stats = { received: 0, windowStart: performance.now(), windowCount: 0, rate: 0 };
+    this.seeking = false;
+    this.errorSeries = { t: [], style: [], rootPos: [], rootRotDeg: [] };
+
+    this.ui = {
+      policy: $('#ro-policy'), terrain: $('#ro-terrain'), seed: $('#ro-seed'), record: $('#ro-record'),
+      start: $('#ro-start'), stop: $('#ro-stop'), rrd: $('#ro-rrd'), status: $('#ro-status'),
+      play: $('#play-toggle'), restart: $('#play-restart'), seek: $('#play-seek'), time: $('#play-time'),
+      speed: $('#play-speed'), hud: $('#hud'), streamDelta: $('#stream-delta'), bars: $('#residual-bars'),
+      final: $('#final-metrics'), poseBox: $('#pose-sliders'),
+    };
+    this.sliders = Object.fromEntries(GROUPS.map((g) => [g, $(`#delta-${g}`)]));
+    this.noise = $('#noise');
+    this.errorChart = new LiveChart($('#error-chart'), { height: 110, xLabel: 't (s)', liveLegend: false });
+
+    this.#wireControls();
+    viewer.addHook(() => this.#applyLatest());
+    setInterval(() => this.#updateHud(), 250);
+  }
+
+  // --- inputs from the rest of the page ---------------------------------------------------------------------
+
+  setRobot(detail) {
+    this.stop();
+    this.robot = detail;
+    for (const g of GROUPS) {
+      const empty = !(detail.groups?.[g]?.length);
+      this.sliders[g].disabled = empty;
+      this.sliders[g].title = empty ? `${detail.display_name} has no ${g} joints` : '';
+    }
+    this.#buildPoseSliders();
+    this.#updateStartButton();
+  }
+
+  setMotion(motion) {
+    this.motion = motion;
+    this.#updateStartButton();
+    if (!this.rollout) this.#status(`Ready: ${motion.id} on ${this.robot?.display_name ?? '…'}.`);
+  }
+
+  /** Checkpoints for the picker (only the current robot's are offered), plus "reference only". */
+  setCheckpoints(list) {
+    const current = this.ui.policy.value;
+    const mine = list.filter((c) => !this.robot || c.robot === this.robot.name);
+    this.ui.policy.replaceChildren(
+      el('option', { value: 'zero' }, 'Reference only (policy “zero”)'),
+      ...mine.map((c) => el('option', { value: c.id },
+        `${c.id} · ${fmtCount(c.env_steps)} steps${c.eval?.success_rate != null ? ` · success ${fmtPercent(c.eval.success_rate, 0)}` : ''}`)));
+    this.ui.policy.value = [...this.ui.policy.options].some((o) => o.value === current) ? current : 'zero';
+  }
+
+  selectPolicy(id) {
+    if ([...this.ui.policy.options].some((o) => o.value === id)) this.ui.policy.value = id;
+  }
+
+  delta() {
+    return {
+      legs_deg: Number(this.sliders.legs.value),
+      torso_deg: Number(this.sliders.torso.value),
+      arms_deg: Number(this.sliders.arms.value),
+    };
+  }
+
+  // --- rollout lifecycle ------------------------------------------------------------------------------------
+
+  async start() {
+    if (!this.robot || !this.motion) return;
+    this.stop();
+    const spec = {
+      robot: this.robot.name,
+      motion: this.motion.id,
+      policy: this.ui.policy.value || 'zero',
+      delta: this.delta(),
+      noise_deg: Number(this.noise.value),
+      seed: Math.max(0, Math.floor(Number(this.ui.seed.value) || 0)),
+      terrain: this.ui.terrain.value,
+      speed: Number(this.ui.speed.value),
+      record: this.ui.record.checked,
+    };
+    this.ui.start.disabled = true;
+    this.#status(`Starting ${spec.motion} on ${this.robot.display_name} with ${spec.policy === 'zero' ? 'the reference only' : spec.policy}…`);
+    let id;
+    try {
+      ({ id } = await rolloutsApi.create(spec));
+    } catch (e) {
+      this.#status(`Could not start the rollout: ${e.message}`, 'error');
+      this.#updateStartButton();
+      return;
+    }
+    const rollout = { id, spec, frames: this.motion.frames, state: 'connecting', recording: spec.record, ws: null };
+    this.rollout = rollout;
+    this.#resetStreamState();
+    this.#connect(rollout);
+    this.#updateStartButton();
+    this.dispatchEvent(new Event('change'));
+  }
+
+  #connect(rollout) {
+    const ws = new WebSocket(rolloutsApi.wsUrl(rollout.id));
+    rollout.ws = ws;
+    ws.onopen = () => {
+      if (this.rollout !== rollout) return;
+      rollout.state = 'playing';
+      this.viewer.setStreaming(true);
+      this.#status(`Rollout ${rollout.id}: streaming.`);
+      this.#syncButtons();
+    };
+    ws.onmessage = (event) => {
+      if (this.rollout !== rollout) return;
+      let msg;
+      try { msg = JSON.parse(event.data); } catch { return; }
+      if (msg.type === 'frame') {
+        this.latest = msg; // latest frame wins: older unrendered frames are dropped
+        this.stats.received++;
+        this.stats.windowCount++;
+        if (rollout.state === 'ended') rollout.state = 'playing'; // after a restart
+        this.viewer.requestRender();
+      } else if (msg.type === 'end') {
+        this.#onEnd(rollout, msg);
+      } else if (msg.type === 'error') {
+        toast(`Rollout: ${msg.detail}`, 'error');
+        this.#status(`Server: ${msg.detail}`, 'error');
+      }
+    };
+    ws.onerror = () => {
+      if (this.rollout === rollout) this.#status(`The stream of rollout ${rollout.id} failed (is the server still running?).`, 'error');
+    };
+    ws.onclose = (event) => {
+      if (this.rollout !== rollout) return;
+      if (rollout.state !== 'ended' && rollout.state !== 'stopped') {
+        rollout.state = 'closed';
+        this.#status(`The server closed the stream of rollout ${rollout.id}${event.reason ? `: ${event.reason}` : ''}.`, 'error');
+      }
+      this.#syncButtons();
+    };
+  }
+
+  async #onEnd(rollout, msg) {
+    rollout.state = 'ended';
+    this.#syncButtons();
+    let metrics = msg.metrics;
+    if (!metrics) {
+      try { metrics = (await rolloutsApi.get(rollout.id))?.metrics; } catch { /* shown as missing */ }
+    }
+    this.#showMetrics(metrics);
+    this.#status(`Rollout ${rollout.id} finished.`, 'ok');
+    this.dispatchEvent(new Event('change'));
+  }
+
+  stop() {
+    const r = this.rollout;
+    if (!r) return;
+    r.state = 'stopped';
+    if (r.ws && r.ws.readyState <= WebSocket.OPEN) r.ws.close(1000, 'stopped by the user');
+    this.rollout = null;
+    this.latest = this.applied = null;
+    this.viewer.setStreaming(false);
+    this.#syncButtons();
+    this.#updateStartButton();
+    this.#status('Stopped.');
+    this.dispatchEvent(new Event('change'));
+  }
+
+  send(message) {
+    const ws = this.rollout?.ws;
+    if (!ws || ws.readyState !== WebSocket.OPEN) return false;
+    ws.send(JSON.stringify(message));
+    return true;
+  }
+
+  togglePlay() {
+    const r = this.rollout;
+    if (!r) return;
+    if (r.state === 'ended') this.restart();
+    else if (r.state === 'paused') { if (this.send({ type: 'resume' })) r.state = 'playing'; }
+    else if (r.state === 'playing') { if (this.send({ type: 'pause' })) r.state = 'paused'; }
+    this.#syncButtons();
+  }
+
+  restart() {
+    if (!this.send({ type: 'restart' })) return;
+    this.rollout.state = 'playing';
+    this.#resetStreamState(false);
+    this.#syncButtons();
+  }
+
+  /** Asks the server for a .rrd of the current rollout (starting the recording if needed) and downloads it. */
+  async recordRrd() {
+    const r = this.rollout;
+    if (!r) return;
+    const button = this.ui.rrd;
+    button.disabled = true;
+    const label = button.querySelector('span');
+    label.textContent = 'recording…';
+    try {
+      if (!r.recording) {
+        await rolloutsApi.record(r.id);
+        r.recording = true;
+      }
+      let blob = null;
+      for (let attempt = 0; !blob; attempt++) {
+        try {
+          blob = await rolloutsApi.recording(r.id);
+        } catch (e) {
+          // not written yet: the server may need a moment after the request
+          if (e instanceof ApiError && (e.status === 404 || e.status === 409) && attempt < 10) {
+            await new Promise((res) => setTimeout(res, 1000));
+          } else {
+            throw e;
+          }
+        }
+      }
+      const name = `${r.spec.robot}_${r.spec.motion}_${r.id}.rrd`;
+      const url = URL.createObjectURL(blob);
+      const a = el('a', { href: url, download: name, hidden: true });
+      document.body.append(a);
+      a.click();
+      a.remove();
+      setTimeout(() => URL.revokeObjectURL(url), 30000);
+      toast(`Downloaded ${name} (${(blob.size / 1e6).toFixed(2)} MB). Open it with \`rerun ${name}\`.`, 'ok');
+    } catch (e) {
+      toast(`Recording failed: ${e.message}`, 'error');
+    } finally {
+      label.textContent = 'Record .rrd';
+      button.disabled = !this.rollout;
+    }
+  }
+
+  // --- controls ----------------------------------------------------------------------------------------------
+
+  #wireControls() {
+    const u = this.ui;
+    u.start.addEventListener('click', () => this.start());
+    u.stop.addEventListener('click', () => this.stop());
+    u.rrd.addEventListener('click', () => this.recordRrd());
+    u.play.addEventListener('click', () => this.togglePlay());
+    u.restart.addEventListener('click', () => this.restart());
+    u.speed.addEventListener('change', () => this.send({ type: 'speed', speed: Number(u.speed.value) }));
+    u.seek.addEventListener('input', () => {
+      this.seeking = true;
+      this.#showTime(Number(u.seek.value), this.rollout?.frames);
+    });
+    u.seek.addEventListener('change', () => {
+      this.seeking = false;
+      this.send({ type: 'seek', frame: Number(u.seek.value) });
+    });
+
+    const sendDelta = throttle(() => this.send({ type: 'set_delta', ...this.delta() }), 100);
+    for (const g of GROUPS) {
+      const s = this.sliders[g];
+      const out = $(`#delta-${g}-out`);
+      s.addEventListener('input', () => { out.textContent = `${s.value}°`; sendDelta(); });
+    }
+    const sendNoise = throttle(() => this.send({ type: 'set_noise', noise_deg: Number(this.noise.value) }), 100);
+    this.noise.addEventListener('input', () => { $('#noise-out').textContent = `${this.noise.value}°`; sendNoise(); });
+
+    $('#pose-reset').addEventListener('click', () => this.#buildPoseSliders());
+    document.addEventListener('keydown', (e) => {
+      if (e.code !== 'Space' || e.target.closest('input, select, textarea, button, [contenteditable]')) return;
+      if (!this.rollout || document.getElementById('view-play').hidden) return;
+      e.preventDefault();
+      this.togglePlay();
+    });
+  }
+
+  #updateStartButton() {
+    this.ui.start.disabled = !(this.robot && this.motion);
+    this.ui.start.title = this.motion ? '' : 'Pick a motion in the library first';
+  }
+
+  #syncButtons() {
+    const r = this.rollout;
+    const live = !!r && r.ws?.readyState === WebSocket.OPEN;
+    const u = this.ui;
+    u.play.disabled = !live;
+    u.restart.disabled = !live;
+    u.seek.disabled = !live;
+    u.stop.disabled = !r;
+    u.rrd.disabled = !r;
+    const [icon, title] = r?.state === 'playing' ? ['pause', 'Pause'] : r?.state === 'ended' ? ['restart', 'Replay'] : ['play', 'Play'];
+    u.play.querySelector('use').setAttribute('href', `#i-${icon}`);
+    u.play.title = `${title} (space)`;
+    u.play.setAttribute('aria-label', title);
+    for (const x of this.ui.poseBox.querySelectorAll('input')) x.disabled = !!r;
+  }
+
+  #status(text, kind = '') {
+    this.ui.status.textContent = text;
+    this.ui.status.className = `status small ${kind ? `status-${kind}` : ''}`;
+  }
+
+  // --- stream → view ------------------------------------------------------------------------------------------
+
+  #resetStreamState(clearMetrics = true) {
+    this.latest = this.applied = null;
+    this.errorSeries = { t: [], style: [], rootPos: [], rootRotDeg: [] };
+    this.errorChart.clear();
+    if (clearMetrics) this.#showMetrics(null);
+    this.stats.received = 0;
+  }
+
+  /** Animation-frame hook: applies the newest frame, if any arrived since the last render. */
+  #applyLatest() {
+    const msg = this.latest;
+    if (!msg || msg === this.applied) return false;
+    this.applied = msg;
+    this.viewer.applyFrame(msg);
+    const r = this.rollout;
+    if (r && typeof msg.frames === 'number') r.frames = msg.frames;
+    if (!this.seeking) {
+      this.ui.seek.max = String(Math.max(0, (r?.frames ?? 1) - 1));
+      this.ui.seek.value = String(msg.frame ?? 0);
+      this.#showTime(msg.frame, r?.frames, msg.t);
+    }
+    const e = msg.errors ?? {};
+    $('#err-style').textContent = fmt(e.style_dist_m, 3, ' m');
+    $('#err-rootpos').textContent = fmt(e.root_pos_dist_m, 3, ' m');
+    $('#err-rootrot').textContent = fmt(e.root_rot_dist_deg, 1, '°');
+    $('#err-reward').textContent = fmt(msg.reward, 3);
+    this.#showStreamDelta(msg);
+    this.#drawResidual(msg);
+    this.#pushErrors(msg);
+    return true;
+  }
+
+  #showTime(frame, frames, t) {
+    const time = typeof t === 'number' ? `${t.toFixed(2)} s · ` : '';
+    this.ui.time.textContent = `${time}frame ${frame ?? 0} / ${frames ?? '–'}`;
+  }
+
+  #showStreamDelta(msg) {
+    const d = msg.delta;
+    const box = this.ui.streamDelta;
+    if (d && !Array.isArray(d) && typeof d === 'object') {
+      const parts = GROUPS.map((g) => `${g} ${fmt(d[`${g}_deg`], 0, '°')}`);
+      box.textContent = `stream δ: ${parts.join(' · ')}`;
+      box.dataset.legs = String(d.legs_deg);
+      box.dataset.torso = String(d.torso_deg);
+      box.dataset.arms = String(d.arms_deg);
+    } else if (Array.isArray(d)) {
+      box.textContent = `stream δ: per joint, max ${fmt(Math.max(...d) / DEG, 1, '°')}`;
+    }
+    const noise = msg.noise_deg;
+    if (typeof noise === 'number') box.textContent += ` · noise ${fmt(noise, 1, '°')}`;
+  }
+
+  /** Bars of q_des − q_ref per joint, as a fraction of the joint's group bound δ (the bounded residual). */
+  #drawResidual(msg) {
+    const res = msg.q_des_minus_q_ref;
+    const canvas = this.ui.bars;
+    if (!Array.isArray(res) || !this.robot) return;
+    const dpr = window.devicePixelRatio || 1;
+    const w = Math.round(canvas.clientWidth * dpr);
+    const h = Math.round(canvas.clientHeight * dpr);
+    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+    const g = canvas.getContext('2d');
+    g.clearRect(0, 0, w, h);
+    const d = msg.delta && !Array.isArray(msg.delta) ? msg.delta : this.delta();
+    const mid = h / 2;
+    const amp = h / 2 - 4 * dpr;
+    g.strokeStyle = '#9aa5b1';
+    g.setLineDash([3 * dpr, 3 * dpr]);
+    g.beginPath();
+    g.moveTo(0, mid - amp); g.lineTo(w, mid - amp); g.moveTo(0, mid + amp); g.lineTo(w, mid + amp);
+    g.stroke();
+    g.setLineDash([]);
+    const n = res.length;
+    const bw = w / Math.max(1, n);
+    const joints = this.robot.joints;
+    for (let i = 0; i < n; i++) {
+      const group = joints[i]?.group ?? 'legs';
+      const bound = Array.isArray(msg.delta) ? msg.delta[i] : (d[`${group}_deg`] ?? 0) * DEG;
+      const frac = bound > 0 ? Math.max(-1.05, Math.min(1.05, res[i] / bound)) : 0;
+      g.fillStyle = GROUP_COLORS[group] ?? '#666';
+      const y = frac >= 0 ? mid - frac * amp : mid;
+      g.fillRect(i * bw + bw * 0.15, y, bw * 0.7, Math.max(1, Math.abs(frac) * amp));
+    }
+    g.fillStyle = '#5b6775';
+    g.font = `${10 * dpr}px system-ui`;
+    g.fillText('q_des − q_ref / δ per joint (±1 = bound)', 4 * dpr, 11 * dpr);
+  }
+
+  #pushErrors(msg) {
+    const e = msg.errors;
+    if (!e || typeof msg.t !== 'number') return;
+    const s = this.errorSeries;
+    if (s.t.length && msg.t < s.t[s.t.length - 1]) this.errorSeries = { t: [], style: [], rootPos: [], rootRotDeg: [] };
+    const z = this.errorSeries;
+    z.t.push(msg.t);
+    z.style.push(e.style_dist_m ?? null);
+    z.rootPos.push(e.root_pos_dist_m ?? null);
+    if (z.t.length > 5000) for (const k of Object.keys(z)) z[k].splice(0, 1000);
+    this.#redrawErrors();
+  }
+
+  #redrawErrors = throttle(() => {
+    const z = this.errorSeries;
+    this.errorChart.setData(z.t, { 'style (m)': z.style, 'root pos (m)': z.rootPos });
+  }, 200);
+
+  #showMetrics(metrics) {
+    const box = this.ui.final;
+    if (!metrics || typeof metrics !== 'object') {
+      box.replaceChildren(el('dt', { class: 'muted' }, '–'), el('dd'));
+      box.dataset.ready = 'false';
+      return;
+    }
+    box.replaceChildren(...Object.entries(metrics).flatMap(([k, v]) =>
+      typeof v === 'object' && v !== null ? [] : [el('dt', {}, k.replace(/_/g, ' ')), el('dd', { dataset: { metric: k } }, fmtMetric(k, v))]));
+    box.dataset.ready = 'true';
+  }
+
+  #updateHud() {
+    const now = performance.now();
+    const s = this.stats;
+    if (now - s.windowStart >= 1000) {
+      s.rate = (s.windowCount * 1000) / (now - s.windowStart);
+      s.windowStart = now;
+      s.windowCount = 0;
+    }
+    const r = this.rollout;
+    const hud = this.ui.hud;
+    const robot = this.robot?.display_name ?? '–';
+    if (!r) {
+      hud.textContent = `${robot} · idle`;
+    } else {
+      const f = this.applied;
+      hud.textContent = `${robot} · ${r.spec.motion} · ${r.spec.policy === 'zero' ? 'reference only' : r.spec.policy} · `
+        + `${r.state} · frame ${f?.frame ?? '–'} / ${r.frames ?? '–'} · ${s.rate.toFixed(0)} msg/s · ${this.viewer.fps.toFixed(0)} fps`;
+    }
+    hud.dataset.framesReceived = String(s.received);
+    hud.dataset.frame = String(this.applied?.frame ?? -1);
+    hud.dataset.state = r?.state ?? 'idle';
+  }
+
+  // --- joint sliders of the idle robot -----------------------------------------------------------------------
+
+  #buildPoseSliders() {
+    const box = this.ui.poseBox;
+    const d = this.robot;
+    if (!d) return;
+    const q = [...(d.default_q_rad ?? d.joints.map(() => 0))];
+    const rows = d.joints.map((j, i) => {
+      const lo = Number.isFinite(j.lower_rad) ? j.lower_rad : -Math.PI;
+      const hi = Number.isFinite(j.upper_rad) ? j.upper_rad : Math.PI;
+      const input = el('input', {
+        type: 'range', min: lo, max: hi, step: 0.01, value: q[i] ?? 0, 'aria-label': j.name, dataset: { joint: j.name },
+      });
+      const out = el('output', {}, `${((q[i] ?? 0) / DEG).toFixed(0)}°`);
+      input.addEventListener('input', () => {
+        q[i] = Number(input.value);
+        out.textContent = `${(q[i] / DEG).toFixed(0)}°`;
+        this.viewer.setIdleQ(q);
+      });
+      return el('div', { class: 'pose-row' },
+        el('span', { class: 'pose-name mono', title: `${j.name} (${j.group})`, style: `border-color:${GROUP_COLORS[j.group] ?? '#999'}` }, j.name),
+        input, out);
+    });
+    box.replaceChildren(...rows);
+    this.viewer.setIdleQ(q);
+    this.#syncButtons();
+  }
+}
