@@ -39,6 +39,7 @@ describe('browser client', () => {
 
   test('the page loads with no console errors', { timeout: 120_000 }, async () => {
     await openClient(page);
+    robotDetail = await getJson(`/api/robots/${await page.inputValue('#robot-select')}`);
     await settle(page);
     await screenshot(page, '01-page-loaded');
     assert.deepEqual(errors, [], 'console errors while loading');
@@ -47,7 +48,6 @@ describe('browser client', () => {
     assert.equal(await page.textContent('#server-status'), 'server connected');
     const listed = await page.locator('#motion-list li').count();
     assert.ok(listed > 0, 'the motion library lists clips');
-    robotDetail = await getJson(`/api/robots/${await page.inputValue('#robot-select')}`);
   });
 
   test('a robot renders, and two poses give different images', { timeout: 60_000 }, async () => {
@@ -81,7 +81,17 @@ describe('browser client', () => {
     await page.click('.pose-panel summary');
   });
 
-  test('all the robots load from their URDFs and meshes, and one can be picked', { timeout: 240_000 }, async () => {
+  test('all the robots load from their URDFs and meshes, and one can be picked', { timeout: 300_000 }, async () => {
+    const waitRobot = (name) => page.waitForFunction((n) => document.querySelector('#viewer').dataset.robot === n
+      && document.querySelector('#viewer-loading').hidden, name, { timeout: 90_000 });
+    // the robot used from here on: the one with the fewest joints (the fastest to simulate)
+    const pick = [...robots].sort((a, b) => a.dof - b.dof)[0].name;
+    // the picker
+    const other = robots.find((r) => r.name !== pick && r.name !== robotDetail.name)?.name ?? pick;
+    await page.selectOption('#robot-select', other);
+    await waitRobot(other);
+
+    // the line-up of all of them
     await page.click('#opt-lineup');
     await page.waitForFunction((n) => document.querySelector('#viewer').dataset.lineup === String(n)
       && document.querySelector('#viewer-loading').hidden, robots.length, { timeout: 220_000 });
@@ -97,14 +107,14 @@ describe('browser client', () => {
     for (const [name, n] of meshCounts) assert.ok(n > 0, `${name} has meshes`);
     assert.deepEqual(errors, [], 'console errors while loading the robots');
 
-    // back to one robot, picked with the robot picker (the first: the smallest and fastest to simulate)
-    await page.click('#opt-lineup');
-    const pick = robots[0].name;
-    await page.selectOption('#robot-select', robots.at(-1).name);
-    await page.waitForFunction((n) => document.querySelector('#viewer').dataset.robot === n, robots.at(-1).name);
-    await page.selectOption('#robot-select', pick);
-    await page.waitForFunction((n) => document.querySelector('#viewer').dataset.robot === n
-      && document.querySelector('#viewer-loading').hidden, pick, { timeout: 60_000 });
+    // clicking a robot picks it
+    const label = await page.locator(`.viewer-label[data-robot="${pick}"]`).boundingBox();
+    for (const dy of [20, 40, 60, 90, 130]) {
+      await page.mouse.click(label.x + label.width / 2, label.y + label.height + dy);
+      if (await page.evaluate(() => !document.querySelector('.viewer-label'))) break;
+    }
+    await waitRobot(pick);
+    assert.equal(await page.inputValue('#robot-select'), pick);
     robotDetail = await getJson(`/api/robots/${pick}`);
   });
 

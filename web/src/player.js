@@ -5,7 +5,7 @@
 
 import { rolloutsApi, ApiError } from './api.js';
 import { LiveChart } from './charts.js';
-import { $, el, fmt, fmtCount, fmtMetric, fmtPercent, throttle, toast } from './ui.js';
+import { $, el, fmt, fmtBytes, fmtCount, fmtMetric, fmtPercent, throttle, toast } from './ui.js';
 
 const GROUPS = ['legs', 'torso', 'arms'];
 const GROUP_COLORS = { legs: '#2f7fd8', torso: '#29a36a', arms: '#e4572e' };
@@ -22,7 +22,7 @@ export class Player extends EventTarget {
     this.applied = null;
     this.stats = { received: 0, windowStart: performance.now(), windowCount: 0, rate: 0 };
     this.seeking = false;
-    this.errorSeries = { t: [], style: [], rootPos: [], rootRotDeg: [] };
+    this.errorSeries = { t: [], style: [], rootPos: [] };
 
     this.ui = {
       policy: $('#ro-policy'), terrain: $('#ro-terrain'), seed: $('#ro-seed'), record: $('#ro-record'),
@@ -33,6 +33,7 @@ export class Player extends EventTarget {
     };
     this.sliders = Object.fromEntries(GROUPS.map((g) => [g, $(`#delta-${g}`)]));
     this.noise = $('#noise');
+    this.unbounded = $('#delta-unbounded');
     this.errorChart = new LiveChart($('#error-chart'), { height: 110, xLabel: 't (s)', liveLegend: false });
 
     this.#wireControls();
@@ -45,11 +46,7 @@ export class Player extends EventTarget {
   setRobot(detail) {
     this.stop();
     this.robot = detail;
-    for (const g of GROUPS) {
-      const empty = !(detail.groups?.[g]?.length);
-      this.sliders[g].disabled = empty;
-      this.sliders[g].title = empty ? `${detail.display_name} has no ${g} joints` : '';
-    }
+    this.#syncDeltaSliders();
     this.#buildPoseSliders();
     this.#updateStartButton();
   }
@@ -75,7 +72,9 @@ export class Player extends EventTarget {
     if ([...this.ui.policy.options].some((o) => o.value === id)) this.ui.policy.value = id;
   }
 
+  /** δ per group in degrees; null means unbounded (the API's JSON for +∞). */
   delta() {
+    if (this.unbounded.checked) return { legs_deg: null, torso_deg: null, arms_deg: null };
     return {
       legs_deg: Number(this.sliders.legs.value),
       torso_deg: Number(this.sliders.torso.value),
@@ -110,6 +109,7 @@ export class Player extends EventTarget {
       return;
     }
     const rollout = { id, spec, frames: this.motion.frames, state: 'connecting', recording: spec.record, ws: null };
+    rollout.ended = new Promise((resolve) => { rollout.markEnded = resolve; });
     this.rollout = rollout;
     this.#resetStreamState();
     this.#connect(rollout);
@@ -148,6 +148,7 @@ export class Player extends EventTarget {
       if (this.rollout === rollout) this.#status(`The stream of rollout ${rollout.id} failed (is the server still running?).`, 'error');
     };
     ws.onclose = (event) => {
+      rollout.markEnded(); // a waiting .rrd download tries once more
       if (this.rollout !== rollout) return;
       if (rollout.state !== 'ended' && rollout.state !== 'stopped') {
         rollout.state = 'closed';
@@ -159,6 +160,7 @@ export class Player extends EventTarget {
 
   async #onEnd(rollout, msg) {
     rollout.state = 'ended';
+    rollout.markEnded();
     this.#syncButtons();
     let metrics = msg.metrics;
     if (!metrics) {
@@ -173,6 +175,7 @@ export class Player extends EventTarget {
     const r = this.rollout;
     if (!r) return;
     r.state = 'stopped';
+    r.markEnded();
     if (r.ws && r.ws.readyState <= WebSocket.OPEN) r.ws.close(1000, 'stopped by the user');
     this.rollout = null;
     this.latest = this.applied = null;
@@ -219,18 +222,16 @@ export class Player extends EventTarget {
         await rolloutsApi.record(r.id);
         r.recording = true;
       }
-      let blob = null;
-      for (let attempt = 0; !blob; attempt++) {
-        try {
-          blob = await rolloutsApi.recording(r.id);
-        } catch (e) {
-          // not written yet: the server may need a moment after the request
-          if (e instanceof ApiError && (e.status === 404 || e.status === 409) && attempt < 10) {
-            await new Promise((res) => setTimeout(res, 1000));
-          } else {
-            throw e;
-          }
-        }
+      let blob;
+      try {
+        blob = await rolloutsApi.recording(r.id);
+      } catch (e) {
+        // not ready while the rollout runs (a server may finish the file at the end): wait for the end, once
+        if (!(e instanceof ApiError && (e.status === 404 || e.status === 409)) || r.state === 'ended') throw e;
+        label.textContent = 'recording until the end…';
+        this.#status(`Recording rollout ${r.id}; the .rrd downloads when it ends (${e.detail}).`);
+        await r.ended;
+        blob = await rolloutsApi.recording(r.id);
       }
       const name = `${r.spec.robot}_${r.spec.motion}_${r.id}.rrd`;
       const url = URL.createObjectURL(blob);
@@ -239,7 +240,7 @@ export class Player extends EventTarget {
       a.click();
       a.remove();
       setTimeout(() => URL.revokeObjectURL(url), 30000);
-      toast(`Downloaded ${name} (${(blob.size / 1e6).toFixed(2)} MB). Open it with \`rerun ${name}\`.`, 'ok');
+      toast(`Downloaded ${name} (${fmtBytes(blob.size)}). Open it with \`rerun ${name}\`.`, 'ok');
     } catch (e) {
       toast(`Recording failed: ${e.message}`, 'error');
     } finally {
@@ -273,6 +274,7 @@ export class Player extends EventTarget {
       const out = $(`#delta-${g}-out`);
       s.addEventListener('input', () => { out.textContent = `${s.value}°`; sendDelta(); });
     }
+    this.unbounded.addEventListener('change', () => { this.#syncDeltaSliders(); sendDelta(); });
     const sendNoise = throttle(() => this.send({ type: 'set_noise', noise_deg: Number(this.noise.value) }), 100);
     this.noise.addEventListener('input', () => { $('#noise-out').textContent = `${this.noise.value}°`; sendNoise(); });
 
@@ -283,6 +285,15 @@ export class Player extends EventTarget {
       e.preventDefault();
       this.togglePlay();
     });
+  }
+
+  /** Sliders of groups the robot has, unless δ is unbounded. */
+  #syncDeltaSliders() {
+    for (const g of GROUPS) {
+      const empty = !(this.robot?.groups?.[g]?.length);
+      this.sliders[g].disabled = empty || this.unbounded.checked;
+      this.sliders[g].title = empty ? `${this.robot?.display_name ?? 'this robot'} has no ${g} joints` : '';
+    }
   }
 
   #updateStartButton() {
@@ -315,7 +326,7 @@ export class Player extends EventTarget {
 
   #resetStreamState(clearMetrics = true) {
     this.latest = this.applied = null;
-    this.errorSeries = { t: [], style: [], rootPos: [], rootRotDeg: [] };
+    this.errorSeries = { t: [], style: [], rootPos: [] };
     this.errorChart.clear();
     if (clearMetrics) this.#showMetrics(null);
     this.stats.received = 0;
@@ -354,7 +365,7 @@ export class Player extends EventTarget {
     const d = msg.delta;
     const box = this.ui.streamDelta;
     if (d && !Array.isArray(d) && typeof d === 'object') {
-      const parts = GROUPS.map((g) => `${g} ${fmt(d[`${g}_deg`], 0, '°')}`);
+      const parts = GROUPS.map((g) => `${g} ${d[`${g}_deg`] === null ? '∞' : fmt(d[`${g}_deg`], 0, '°')}`);
       box.textContent = `stream δ: ${parts.join(' · ')}`;
       box.dataset.legs = String(d.legs_deg);
       box.dataset.torso = String(d.torso_deg);
@@ -391,7 +402,9 @@ export class Player extends EventTarget {
     const joints = this.robot.joints;
     for (let i = 0; i < n; i++) {
       const group = joints[i]?.group ?? 'legs';
-      const bound = Array.isArray(msg.delta) ? msg.delta[i] : (d[`${group}_deg`] ?? 0) * DEG;
+      const deg = Array.isArray(msg.delta) ? msg.delta[i] / DEG : d[`${group}_deg`];
+      // unbounded (null): drawn against 90° so the bars stay comparable
+      const bound = (deg === null || deg === undefined || !Number.isFinite(deg) ? 90 : deg) * DEG;
       const frac = bound > 0 ? Math.max(-1.05, Math.min(1.05, res[i] / bound)) : 0;
       g.fillStyle = GROUP_COLORS[group] ?? '#666';
       const y = frac >= 0 ? mid - frac * amp : mid;
@@ -406,7 +419,7 @@ export class Player extends EventTarget {
     const e = msg.errors;
     if (!e || typeof msg.t !== 'number') return;
     const s = this.errorSeries;
-    if (s.t.length && msg.t < s.t[s.t.length - 1]) this.errorSeries = { t: [], style: [], rootPos: [], rootRotDeg: [] };
+    if (s.t.length && msg.t < s.t[s.t.length - 1]) this.errorSeries = { t: [], style: [], rootPos: [] };
     const z = this.errorSeries;
     z.t.push(msg.t);
     z.style.push(e.style_dist_m ?? null);

@@ -77,6 +77,9 @@ export class Training extends EventTarget {
     $('#job-category').addEventListener('change', () => this.#updateMotionSummary());
     $('#job-robot').addEventListener('change', () => this.#updateCheckpointPicker());
     $('#job-start').addEventListener('click', () => this.startJob());
+    $('#job-delta-unbounded').addEventListener('change', (e) => {
+      for (const g of ['legs', 'torso', 'arms']) $(`#job-delta-${g}`).disabled = e.target.checked;
+    });
     $('#job-cancel').addEventListener('click', () => this.job && this.cancel(this.job.id));
     this.#syncFormKind();
   }
@@ -126,11 +129,13 @@ export class Training extends EventTarget {
       const unit = $('#job-budget-unit').value;
       return {
         kind: 'train', robot, motions, [unit]: n,
-        delta: {
-          legs_deg: Number($('#job-delta-legs').value),
-          torso_deg: Number($('#job-delta-torso').value),
-          arms_deg: Number($('#job-delta-arms').value),
-        },
+        delta: $('#job-delta-unbounded').checked
+          ? { legs_deg: null, torso_deg: null, arms_deg: null } // unbounded: the API's JSON for +∞
+          : {
+            legs_deg: Number($('#job-delta-legs').value),
+            torso_deg: Number($('#job-delta-torso').value),
+            arms_deg: Number($('#job-delta-arms').value),
+          },
         dr: $('#job-dr').checked,
         terrain: $('#job-terrain').value,
         seed: Math.max(0, Math.floor(Number($('#job-seed').value) || 0)),

@@ -45,6 +45,12 @@ export function fmtCount(n) {
   return String(n);
 }
 
+export function fmtBytes(n) {
+  if (n >= 1e6) return `${(n / 1e6).toFixed(1)} MB`;
+  if (n >= 1e3) return `${(n / 1e3).toFixed(0)} kB`;
+  return `${n} bytes`;
+}
+
 /** A metric value formatted by what its name says it is (`*_rate` percent, `*_m` metres, `*_deg` degrees). */
 export function fmtMetric(name, v) {
   if (typeof v !== 'number') return fmt(v);

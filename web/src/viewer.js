@@ -90,6 +90,8 @@ export class RobotInstance {
     this.detail = detail;
     this.robot = robot;
     this.jointNames = detail.joints.map((j) => j.name);
+    const unknown = this.jointNames.filter((n) => !robot.joints?.[n]);
+    if (unknown.length && !ghost) console.warn(`${detail.name}: joints not in the URDF: ${unknown.join(', ')}`);
     if (ghost) {
       robot.traverse((o) => {
         if (o.isMesh) {
