@@ -8,6 +8,7 @@ mod api;
 mod recording;
 mod policies;
 mod references;
+mod rollouts;
 mod cli;
 mod commands;
 

@@ -8,10 +8,12 @@ use axum::Json;
 use tower_http::services::ServeDir;
 use utoipa::OpenApi;
 
+pub mod checkpoints;
 pub mod error;
 pub mod json;
 mod motions;
 mod robots;
+mod rollouts;
 pub mod state;
 
 pub use state::{AppState, ServerConfig};
@@ -25,6 +27,8 @@ pub const MAX_BODY_BYTES: usize = 64 * 1024;
     paths(
         robots::robots_list, robots::robots_get, robots::robots_file,
         motions::motions_list, motions::motions_get, motions::motions_human,
+        rollouts::rollouts_create, rollouts::rollouts_list, rollouts::rollouts_get, rollouts::rollouts_delete,
+        rollouts::rollouts_ws, rollouts::rollouts_recording,
     )
 )]
 pub struct ApiDoc;
@@ -35,6 +39,7 @@ pub fn app(state: AppState) -> Router {
     let api = Router::new()
         .merge(robots::router())
         .merge(motions::router())
+        .merge(rollouts::router())
         .route("/openapi.json", get(openapi_json))
         .fallback(api_not_found);
     Router::new()

@@ -24,7 +24,8 @@ pub fn router() -> Router<AppState> {
 /// All robots.
 #[utoipa::path(get, path = "/api/robots", responses((status = 200, description = "robot summaries")))]
 pub async fn robots_list(State(state): State<AppState>) -> Json<Vec<Value>> {
-    Json(state.inner.robots.values().map(|r| robot_summary(&r.robot)).collect())
+    // Display order (BRUCE first), not alphabetical.
+    Json(ictrl_robots::robot_names().iter().filter_map(|n| state.inner.robots.get(*n)).map(|r| robot_summary(&r.robot)).collect())
 }
 
 /// One robot with its joints, gains and URDF URL.

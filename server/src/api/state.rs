@@ -1,6 +1,8 @@
 //! Shared server state: the data directory, loaded robots, the motion library and the live sessions.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -10,6 +12,8 @@ use ictrl_robots::{DataDir, Robot, robot_names};
 use ictrl_sim::physics::RobotTemplate;
 
 use super::error::{AppError, ApiResult};
+use crate::references::ReferenceStore;
+use crate::rollouts::Session;
 
 /// Settings the server starts with.
 #[derive(Debug, Clone)]
@@ -32,7 +36,9 @@ pub struct RobotEntry {
 pub struct Inner {
     pub config: ServerConfig,
     pub robots: BTreeMap<String, RobotEntry>,
-    pub library: MotionLibrary,
+    pub references: ReferenceStore,
+    pub sessions: Mutex<HashMap<String, Arc<Session>>>,
+    next_id: AtomicU64,
 }
 
 /// The state every handler gets (cheap to clone).
@@ -50,10 +56,19 @@ impl AppState {
             let template = Arc::new(RobotTemplate::new(robot.clone())?);
             robots.insert(name.to_string(), RobotEntry { robot, template });
         }
-        let library = MotionLibrary::load(&config.data.motions_dir())?;
+        let library = Arc::new(MotionLibrary::load(&config.data.motions_dir())?);
+        let references = ReferenceStore::new(library)?;
         std::fs::create_dir_all(&config.recordings_dir)
             .with_context(|| format!("creating {}", config.recordings_dir.display()))?;
-        Ok(Self { inner: Arc::new(Inner { config, robots, library }) })
+        Ok(Self {
+            inner: Arc::new(Inner {
+                config,
+                robots,
+                references,
+                sessions: Mutex::new(HashMap::new()),
+                next_id: AtomicU64::new(1),
+            }),
+        })
     }
 
     pub fn robot(&self, name: &str) -> ApiResult<&RobotEntry> {
@@ -67,6 +82,17 @@ impl AppState {
     }
 
     pub fn library(&self) -> &MotionLibrary {
-        &self.inner.library
+        self.inner.references.library()
+    }
+
+    /// A fresh id with a prefix (`r1`, `j2`, ...).
+    pub fn new_id(&self, prefix: &str) -> String {
+        format!("{prefix}{}", self.inner.next_id.fetch_add(1, Ordering::Relaxed))
+    }
+
+    pub fn session(&self, id: &str) -> ApiResult<Arc<Session>> {
+        super::error::check_id("rollout", id)?;
+        let sessions = self.inner.sessions.lock().map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?;
+        sessions.get(id).cloned().ok_or_else(|| AppError::not_found(format!("unknown rollout '{id}'")))
     }
 }

@@ -1,0 +1,184 @@
+//! `/api/rollouts`: create a rollout, watch it over a WebSocket, steer it live, download its recording.
+
+use std::sync::Arc;
+
+use axum::Json;
+use axum::Router;
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::IntoResponse;
+use axum::routing::{get, post};
+use futures_util::{SinkExt, StreamExt};
+use serde_json::{Value, json};
+use tokio::sync::broadcast::error::RecvError;
+
+use super::error::{AppError, ApiResult, check_id};
+use super::json::ApiJson;
+use super::state::AppState;
+use crate::rollouts::{Command, Control, RolloutSpec, Session, SessionInputs};
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/rollouts", post(rollouts_create).get(rollouts_list))
+        .route("/rollouts/{id}", get(rollouts_get).delete(rollouts_delete))
+        .route("/rollouts/{id}/ws", get(rollouts_ws))
+        .route("/rollouts/{id}/recording.rrd", get(rollouts_recording))
+}
+
+/// Starts a rollout session (it begins playing when the first viewer connects).
+#[utoipa::path(post, path = "/api/rollouts", responses((status = 201, description = "{id}"), (status = 400), (status = 404)))]
+pub async fn rollouts_create(State(state): State<AppState>, ApiJson(spec): ApiJson<RolloutSpec>) -> ApiResult<impl IntoResponse> {
+    let entry = state.robot(&spec.robot)?;
+    check_id("motion", &spec.motion)?;
+    if state.library().get(&spec.motion).is_none() {
+        return Err(AppError::not_found(format!("unknown motion '{}'", spec.motion)));
+    }
+    spec.delta.validate()?;
+    if !(spec.noise_deg.is_finite() && (0.0..=90.0).contains(&spec.noise_deg)) {
+        return Err(AppError::bad(format!("noise_deg must be between 0 and 90, got {}", spec.noise_deg)));
+    }
+    if !(spec.speed.is_finite() && (0.0..=100.0).contains(&spec.speed)) {
+        return Err(AppError::bad(format!("speed must be between 0 and 100, got {}", spec.speed)));
+    }
+    let robot = entry.robot.clone();
+    let template = entry.template.clone();
+    let policy = crate::api::checkpoints::policy_for(&state, &spec.policy, &robot)?;
+    let id = state.new_id("r");
+    let st = state.clone();
+    let spec2 = spec.clone();
+    let session = tokio::task::spawn_blocking(move || -> ApiResult<Arc<Session>> {
+        let loaded = st.inner.references.get(&robot, &spec2.motion).map_err(AppError::Internal)?;
+        let human = if spec2.record { st.library().load_clip(&spec2.motion).ok() } else { None };
+        let inputs = SessionInputs {
+            robot,
+            template,
+            track: loaded.track.clone(),
+            human,
+            policy,
+            recording_dir: st.inner.config.recordings_dir.clone(),
+        };
+        Session::spawn(id, spec2, inputs).map_err(|e| match e.downcast::<ictrl_sim::SimError>() {
+            Ok(sim) => AppError::from(sim),
+            Err(other) => AppError::Internal(other),
+        })
+    })
+    .await
+    .map_err(|e| AppError::Internal(e.into()))??;
+    let id = session.id.clone();
+    state
+        .inner
+        .sessions
+        .lock()
+        .map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?
+        .insert(id.clone(), session);
+    Ok((StatusCode::CREATED, Json(json!({ "id": id }))))
+}
+
+/// All rollout sessions.
+#[utoipa::path(get, path = "/api/rollouts", responses((status = 200)))]
+pub async fn rollouts_list(State(state): State<AppState>) -> ApiResult<Json<Vec<Value>>> {
+    let sessions = state.inner.sessions.lock().map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?;
+    let mut out: Vec<Value> = sessions.values().map(|s| describe(s)).collect();
+    out.sort_by_key(|v| v["id"].as_str().map(str::to_string));
+    Ok(Json(out))
+}
+
+fn describe(s: &Session) -> Value {
+    let spec = s.spec.lock().map(|x| json!(*x)).unwrap_or(Value::Null);
+    let status = s.status.lock().map(|x| json!(*x)).unwrap_or(Value::Null);
+    json!({"id": s.id, "spec": spec, "status": status})
+}
+
+/// A rollout's spec, state and (when finished) its metrics.
+#[utoipa::path(get, path = "/api/rollouts/{id}", params(("id" = String, Path)), responses((status = 200), (status = 404)))]
+pub async fn rollouts_get(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<Value>> {
+    let session = state.session(&id)?;
+    Ok(Json(describe(&session)))
+}
+
+/// Stops and forgets a rollout.
+#[utoipa::path(delete, path = "/api/rollouts/{id}", params(("id" = String, Path)), responses((status = 204), (status = 404)))]
+pub async fn rollouts_delete(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<StatusCode> {
+    let session = state.session(&id)?;
+    session.send(Command::Stop);
+    state.inner.sessions.lock().map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?.remove(&id);
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// The live stream of a rollout (see docs/API.md for the messages).
+#[utoipa::path(get, path = "/api/rollouts/{id}/ws", params(("id" = String, Path)), responses((status = 101), (status = 404)))]
+pub async fn rollouts_ws(State(state): State<AppState>, Path(id): Path<String>, ws: WebSocketUpgrade) -> ApiResult<impl IntoResponse> {
+    let session = state.session(&id)?;
+    Ok(ws.on_upgrade(move |socket| watch(socket, session)))
+}
+
+async fn watch(socket: WebSocket, session: Arc<Session>) {
+    let mut frames = session.frames_tx.subscribe();
+    session.start();
+    let (mut sink, mut stream) = socket.split();
+    let (reply_tx, mut reply_rx) = tokio::sync::mpsc::channel::<String>(16);
+    // Send task: frames (latest wins: a lagging viewer skips) and replies to this viewer.
+    let mut send = tokio::spawn(async move {
+        loop {
+            tokio::select! {
+                frame = frames.recv() => match frame {
+                    Ok(text) => if sink.send(Message::Text(text.as_ref().into())).await.is_err() { break },
+                    Err(RecvError::Lagged(_)) => continue,
+                    Err(RecvError::Closed) => break,
+                },
+                reply = reply_rx.recv() => match reply {
+                    Some(text) => if sink.send(Message::Text(text.into())).await.is_err() { break },
+                    None => break,
+                },
+            }
+        }
+    });
+    // Receive task: control messages.
+    let control_session = session.clone();
+    let mut recv = tokio::spawn(async move {
+        while let Some(Ok(msg)) = stream.next().await {
+            let text = match msg {
+                Message::Text(t) => t.to_string(),
+                Message::Close(_) => break,
+                _ => continue,
+            };
+            match serde_json::from_str::<Control>(&text) {
+                Ok(c) => control_session.send(Command::Control(c)),
+                Err(e) => {
+                    let reply = json!({"type": "error", "detail": format!("bad control message: {e}")}).to_string();
+                    if reply_tx.send(reply).await.is_err() {
+                        break;
+                    }
+                }
+            }
+        }
+    });
+    tokio::select! {
+        _ = &mut send => recv.abort(),
+        _ = &mut recv => send.abort(),
+    }
+}
+
+/// The rerun recording of a rollout created with `record: true`, once it has finished.
+#[utoipa::path(get, path = "/api/rollouts/{id}/recording.rrd", params(("id" = String, Path)),
+    responses((status = 200, description = "the .rrd file"), (status = 404), (status = 409, description = "still recording")))]
+pub async fn rollouts_recording(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<impl IntoResponse> {
+    let session = state.session(&id)?;
+    let path = session.recording_path.lock().map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?.clone();
+    let Some(path) = path else {
+        return Err(AppError::not_found(format!("rollout '{id}' is not recorded (create it with \"record\": true)")));
+    };
+    let recording = session.status.lock().map(|s| s.recording).unwrap_or(true);
+    if recording {
+        return Err(AppError::Conflict(format!("rollout '{id}' is still recording; it is ready when it ends")));
+    }
+    let bytes = tokio::fs::read(&path).await.map_err(|e| AppError::Internal(e.into()))?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/octet-stream".to_string()),
+            (header::CONTENT_DISPOSITION, format!("attachment; filename=\"{id}.rrd\"")),
+        ],
+        bytes,
+    ))
+}

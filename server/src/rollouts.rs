@@ -1,0 +1,359 @@
+//! Rollout sessions: a policy playing a motion in its own thread, streamed to any number of viewers.
+//!
+//! The session thread owns the environment and the policy. It starts when the first viewer connects (so no
+//! frame is missed), paces itself at real time × speed (speed 0: as fast as it can), takes control messages
+//! (δ, noise, pause, resume, seek, restart, speed) between steps, and broadcasts one JSON message per step.
+//! A slow viewer skips frames (latest frame wins); the simulation never waits for viewers.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use ictrl_motions::HumanMotion;
+use ictrl_robots::Robot;
+use ictrl_sim::env::{Delta, EnvConfig, ImitationEnv, Policy, RolloutReport, TerrainKind, Track};
+use ictrl_sim::physics::RobotTemplate;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use tokio::sync::broadcast;
+
+use crate::recording::{Recorder, Sink};
+
+/// What a client asks for when it creates a rollout.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RolloutSpec {
+    pub robot: String,
+    pub motion: String,
+    /// A checkpoint id, or `zero` for the reference tracked by PD alone.
+    #[serde(default = "zero")]
+    pub policy: String,
+    #[serde(default)]
+    pub delta: Delta,
+    #[serde(default)]
+    pub noise_deg: f64,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub terrain: TerrainKind,
+    /// Playback speed relative to real time; 0 runs as fast as possible. Default 1.
+    #[serde(default = "one")]
+    pub speed: f64,
+    /// Record the rollout as a rerun `.rrd` file.
+    #[serde(default)]
+    pub record: bool,
+}
+
+fn zero() -> String {
+    "zero".into()
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Control messages from viewers.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Control {
+    SetDelta {
+        #[serde(default = "inf", deserialize_with = "de_delta")]
+        legs_deg: f64,
+        #[serde(default = "inf", deserialize_with = "de_delta")]
+        torso_deg: f64,
+        #[serde(default = "inf", deserialize_with = "de_delta")]
+        arms_deg: f64,
+    },
+    SetNoise { noise_deg: f64 },
+    Pause,
+    Resume,
+    Seek { frame: usize },
+    Restart,
+    Speed { speed: f64 },
+}
+
+fn inf() -> f64 {
+    f64::INFINITY
+}
+
+fn de_delta<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+}
+
+/// Internal messages to the session thread.
+pub enum Command {
+    Start,
+    Control(Control),
+    Stop,
+}
+
+/// What the API reports about a session.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RolloutStatus {
+    /// `waiting` (for a viewer), `running`, `paused`, `done` or `failed`.
+    pub state: String,
+    pub frame: usize,
+    pub frames: usize,
+    pub metrics: Option<RolloutReport>,
+    pub error: Option<String>,
+    pub recording: bool,
+}
+
+/// A live rollout.
+pub struct Session {
+    pub id: String,
+    pub spec: Mutex<RolloutSpec>,
+    pub frames_tx: broadcast::Sender<Arc<str>>,
+    commands: Mutex<Sender<Command>>,
+    pub status: Mutex<RolloutStatus>,
+    started: AtomicBool,
+    /// The `.rrd` file (complete once `status.recording` is false again and the state is `done`).
+    pub recording_path: Mutex<Option<PathBuf>>,
+    recording_dir: PathBuf,
+}
+
+/// Everything the session thread needs.
+pub struct SessionInputs {
+    pub robot: Arc<Robot>,
+    pub template: Arc<RobotTemplate>,
+    pub track: Arc<Track>,
+    pub human: Option<HumanMotion>,
+    pub policy: Box<dyn Policy>,
+    pub recording_dir: PathBuf,
+}
+
+impl Session {
+    /// Validates `spec`, builds the environment and starts the (waiting) session thread.
+    pub fn spawn(id: String, spec: RolloutSpec, inputs: SessionInputs) -> Result<Arc<Self>> {
+        let config = EnvConfig {
+            delta: spec.delta,
+            eval_noise_deg: spec.noise_deg,
+            terrain: spec.terrain,
+            ..EnvConfig::evaluation()
+        };
+        let env = ImitationEnv::new(inputs.template.clone(), config)?;
+        let (frames_tx, _) = broadcast::channel(64);
+        let (tx, rx) = channel();
+        let session = Arc::new(Self {
+            id,
+            frames_tx,
+            commands: Mutex::new(tx),
+            status: Mutex::new(RolloutStatus {
+                state: "waiting".into(),
+                frames: inputs.track.len(),
+                ..Default::default()
+            }),
+            started: AtomicBool::new(false),
+            recording_path: Mutex::new(None),
+            recording_dir: inputs.recording_dir.clone(),
+            spec: Mutex::new(spec),
+        });
+        let s = session.clone();
+        std::thread::Builder::new().name(format!("rollout-{}", session.id)).spawn(move || {
+            if let Err(e) = s.run(env, inputs, rx) {
+                tracing::warn!("rollout {} failed: {e:#}", s.id);
+                if let Ok(mut st) = s.status.lock() {
+                    st.state = "failed".into();
+                    st.error = Some(format!("{e:#}"));
+                }
+                let _ = s.frames_tx.send(json!({"type": "error", "detail": format!("{e:#}")}).to_string().into());
+            }
+        })?;
+        Ok(session)
+    }
+
+    /// Sends a command to the session thread (ignored once it has ended).
+    pub fn send(&self, cmd: Command) {
+        if let Ok(tx) = self.commands.lock() {
+            let _ = tx.send(cmd);
+        }
+    }
+
+    /// Starts the simulation (first viewer, or an explicit request).
+    pub fn start(&self) {
+        if !self.started.swap(true, Ordering::SeqCst) {
+            self.send(Command::Start);
+        }
+    }
+
+    fn set_status(&self, f: impl FnOnce(&mut RolloutStatus)) {
+        if let Ok(mut st) = self.status.lock() {
+            f(&mut st);
+        }
+    }
+
+    fn run(&self, mut env: ImitationEnv, mut inputs: SessionInputs, rx: Receiver<Command>) -> Result<()> {
+        // Wait for the first viewer.
+        loop {
+            match rx.recv() {
+                Ok(Command::Start) => break,
+                Ok(Command::Stop) | Err(_) => return Ok(()),
+                Ok(Command::Control(_)) => {}
+            }
+        }
+        let spec = self.spec.lock().map_err(|_| anyhow::anyhow!("poisoned"))?.clone();
+        let track = inputs.track.clone();
+        let robot = inputs.robot.clone();
+        let mut recorder = if spec.record {
+            let path = self.recording_dir.join(format!("{}.rrd", self.id));
+            let r = Recorder::new(&robot, Sink::File(&path), &format!("{} {} {}", spec.robot, spec.motion, spec.policy))?;
+            *self.recording_path.lock().map_err(|_| anyhow::anyhow!("poisoned"))? = Some(path);
+            self.set_status(|s| s.recording = true);
+            Some(r)
+        } else {
+            None
+        };
+        let mut obs = env.reset(track.clone(), 0, spec.seed)?.actor_obs;
+        let mut speed = spec.speed;
+        let mut paused = false;
+        let mut clock = Instant::now();
+        let mut frames_since_clock = 0u32;
+        self.set_status(|s| s.state = "running".into());
+        let mut ref_poses = Vec::new();
+        loop {
+            // Control messages between steps.
+            let mut restart_at: Option<usize> = None;
+            loop {
+                let cmd = if env.is_done() || paused {
+                    match rx.recv_timeout(Duration::from_millis(50)) {
+                        Ok(c) => c,
+                        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => break,
+                        Err(_) => return Ok(()),
+                    }
+                } else {
+                    match rx.try_recv() {
+                        Ok(c) => c,
+                        Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                        Err(_) => return Ok(()),
+                    }
+                };
+                match cmd {
+                    Command::Stop => return Ok(()),
+                    Command::Start => {}
+                    Command::Control(c) => {
+                        if let Err(e) = self.apply(&mut env, &mut paused, &mut speed, &mut restart_at, c) {
+                            let _ = self.frames_tx.send(json!({"type": "error", "detail": e}).to_string().into());
+                        }
+                    }
+                }
+            }
+            if let Some(frame) = restart_at {
+                let frame = frame.min(track.len().saturating_sub(2));
+                obs = env.reset(track.clone(), frame, spec.seed)?.actor_obs;
+                clock = Instant::now();
+                frames_since_clock = 0;
+                self.set_status(|s| {
+                    s.state = if paused { "paused".into() } else { "running".into() };
+                    s.frame = frame;
+                    s.metrics = None;
+                });
+            }
+            if env.is_done() || paused {
+                continue;
+            }
+
+            let u = inputs.policy.act(&obs);
+            let out = env.step(&u)?;
+            obs = out.actor_obs;
+            let frame = out.info.frame;
+            let world = env.world().ok_or_else(|| anyhow::anyhow!("no world"))?;
+            let f = &track.frames[frame];
+            let exe_root = world.root_pose();
+            let q = world.q();
+            let quat = |r: &nalgebra::UnitQuaternion<f64>| [r.w, r.i, r.j, r.k];
+            let pos = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+            let delta = env.config().delta;
+            let msg = json!({
+                "type": "frame",
+                "t": frame as f64 * track.dt_s,
+                "frame": frame,
+                "frames": track.len(),
+                "ref": {"root_pos": pos(&f.root_pose_world.translation.vector), "root_quat_wxyz": quat(&f.root_pose_world.rotation), "q": f.q_rad},
+                "exe": {"root_pos": pos(&exe_root.translation.vector), "root_quat_wxyz": quat(&exe_root.rotation), "q": q},
+                "q_des_minus_q_ref": out.info.residual_rad,
+                "delta": delta,
+                "noise_deg": env.config().eval_noise_deg,
+                "reward": out.reward,
+                "reward_terms": out.terms,
+                "errors": out.info.errors,
+            });
+            let _ = self.frames_tx.send(msg.to_string().into());
+            if let Some(rec) = &recorder {
+                robot.model.forward_kinematics_into(&f.root_pose_world, &f.q_rad, &mut ref_poses);
+                let human = inputs.human.as_ref().and_then(|h| h.frame(frame).map(|hf| (hf, h.parents())));
+                let scaled: Option<Vec<nalgebra::Vector3<f64>>> =
+                    human.map(|(hf, _)| hf.positions.iter().map(|p| p * robot.config.scale).collect());
+                let human_arg = scaled.as_deref().zip(human.map(|(_, p)| p));
+                rec.frame(frame, frame as f64 * track.dt_s, &ref_poses, &world.link_poses(), human_arg, &out.terms, &out.info.errors)?;
+            }
+            self.set_status(|s| s.frame = frame);
+            if out.done.is_some() {
+                let report = env.report();
+                if let Some(rec) = recorder.take() {
+                    rec.finish()?;
+                }
+                self.set_status(|s| {
+                    s.state = "done".into();
+                    s.metrics = Some(report.clone());
+                    s.recording = false;
+                });
+                let _ = self.frames_tx.send(json!({"type": "end", "metrics": report}).to_string().into());
+                continue;
+            }
+            // Pace at real time × speed.
+            frames_since_clock += 1;
+            if speed > 0.0 {
+                let due = clock + Duration::from_secs_f64(frames_since_clock as f64 * track.dt_s / speed);
+                if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                } else if Instant::now().duration_since(due) > Duration::from_millis(250) {
+                    // Fell behind (slow machine): restart the clock rather than sprint to catch up.
+                    clock = Instant::now();
+                    frames_since_clock = 0;
+                }
+            }
+        }
+    }
+
+    fn apply(
+        &self,
+        env: &mut ImitationEnv,
+        paused: &mut bool,
+        speed: &mut f64,
+        restart_at: &mut Option<usize>,
+        c: Control,
+    ) -> Result<(), String> {
+        match c {
+            Control::SetDelta { legs_deg, torso_deg, arms_deg } => {
+                let d = Delta { legs_deg, torso_deg, arms_deg };
+                env.set_delta(&d).map_err(|e| e.to_string())?;
+                if let Ok(mut s) = self.spec.lock() {
+                    s.delta = d;
+                }
+            }
+            Control::SetNoise { noise_deg } => {
+                env.set_eval_noise_deg(noise_deg).map_err(|e| e.to_string())?;
+            }
+            Control::Pause => {
+                *paused = true;
+                self.set_status(|s| s.state = "paused".into());
+            }
+            Control::Resume => {
+                *paused = false;
+                self.set_status(|s| if s.state == "paused" { s.state = "running".into() });
+            }
+            Control::Seek { frame } => *restart_at = Some(frame),
+            Control::Restart => *restart_at = Some(0),
+            Control::Speed { speed: s } => {
+                if !(s.is_finite() && (0.0..=100.0).contains(&s)) {
+                    return Err(format!("speed must be between 0 and 100, got {s}"));
+                }
+                *speed = s;
+            }
+        }
+        Ok(())
+    }
+}
