@@ -94,7 +94,7 @@ pub struct RetargetPoint {
 /// `LeftUpLeg→LeftLeg`, shin `LeftLeg→LeftFoot`, and the right side) with the directions between the robot
 /// points, the hand and foot positions (`LeftHand`, `LeftFoot`, ...), and the orientation of the links in
 /// `frames` with the human joint's orientation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RetargetLinks {
     /// Human joint name → the robot point standing in for it. A segment is matched when both its ends are
@@ -105,6 +105,21 @@ pub struct RetargetLinks {
     /// orientation in the zero pose, which must match the human's rest pose: feet flat, torso upright).
     #[serde(default)]
     pub frames: BTreeMap<String, String>,
+    /// Human joint whose direction from `Hips` is the root's up axis (with the hips' left–right axis): `Spine`
+    /// (lower back) for robots whose waist can pitch, so the waist takes the upper spine's bend; `Spine1` (the
+    /// whole spine) for robots without, so the root takes it. Default: `Spine`.
+    #[serde(default = "default_pelvis_up_joint")]
+    pub pelvis_up_joint: String,
+}
+
+fn default_pelvis_up_joint() -> String {
+    "Spine".into()
+}
+
+impl Default for RetargetLinks {
+    fn default() -> Self {
+        Self { points: BTreeMap::new(), frames: BTreeMap::new(), pelvis_up_joint: default_pelvis_up_joint() }
+    }
 }
 
 /// One robot's configuration.
@@ -129,6 +144,10 @@ pub struct RobotConfig {
     #[serde(default)]
     pub collision_mesh_dir: Option<String>,
     pub paper: PaperFigures,
+    /// Physics solver iterations (substeps) per 120 Hz step. Default 4; more only where a robot needs it
+    /// (measured with `ictrl stand`, see the robot's file).
+    #[serde(default = "default_solver_iterations")]
+    pub solver_iterations: usize,
     pub groups: Groups,
     /// Non-fixed URDF joints beyond the paper's DoF: locked at 0 (SPEC §2).
     #[serde(default)]
@@ -141,6 +160,10 @@ pub struct RobotConfig {
     pub joint_overrides: BTreeMap<String, JointOverride>,
     #[serde(default)]
     pub retarget: RetargetLinks,
+}
+
+fn default_solver_iterations() -> usize {
+    4
 }
 
 impl RobotConfig {
@@ -186,6 +209,9 @@ impl RobotConfig {
             if !seen.insert(name) {
                 return Err(bad(format!("joint '{name}' is listed twice in [groups]/locked")));
             }
+        }
+        if !(1..=64).contains(&self.solver_iterations) {
+            return Err(bad(format!("solver_iterations must be between 1 and 64, got {}", self.solver_iterations)));
         }
         if !(self.scale.is_finite() && self.scale > 0.0) {
             return Err(bad(format!("scale must be a positive number, got {}", self.scale)));

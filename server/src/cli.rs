@@ -49,6 +49,10 @@ pub enum Command {
     },
     /// Play one evaluation episode of a policy on a motion and report the SPEC §9 metrics.
     Rollout(RolloutArgs),
+    /// Train a policy with PPO and the automatic priority scheduler (checkpoints, resumable).
+    Train(TrainArgs),
+    /// Evaluate a checkpoint or the zero-residual baseline (SPEC §9 metrics).
+    Eval(EvalArgs),
     /// Hold a robot's default pose under PD on flat ground and report whether it stays up.
     Stand(StandArgs),
     /// Benchmarks (figures printed, never asserted).
@@ -116,6 +120,81 @@ pub struct RolloutArgs {
     pub terrain: ictrl_sim::env::TerrainKind,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Which motions: a list, a category or all.
+#[derive(Debug, Args, Clone)]
+pub struct MotionSelection {
+    /// Comma-separated motion ids.
+    #[arg(long, conflicts_with_all = ["category", "all"])]
+    pub motions: Option<String>,
+    #[arg(long, conflicts_with = "all")]
+    pub category: Option<String>,
+    #[arg(long)]
+    pub all: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    #[arg(long)]
+    pub robot: String,
+    #[command(flatten)]
+    pub motions: MotionSelection,
+    /// Wall-clock budget of this call.
+    #[arg(long, conflicts_with = "steps")]
+    pub minutes: Option<f64>,
+    /// Budget in environment steps (total over the run, including resumed calls).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Run directory (checkpoints, metrics.jsonl, config.json).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue the run in --out.
+    #[arg(long)]
+    pub resume: bool,
+    /// Train without domain randomization.
+    #[arg(long)]
+    pub no_dr: bool,
+    #[arg(long, default_value = "flat", value_parser = crate::commands::rollout::parse_terrain)]
+    pub terrain: ictrl_sim::env::TerrainKind,
+    #[command(flatten)]
+    pub delta: DeltaArgs,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Parallel environments (default from the PPO config).
+    #[arg(long)]
+    pub envs: Option<usize>,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Checkpoint directory to evaluate.
+    #[arg(long, conflicts_with = "baseline")]
+    pub checkpoint: Option<PathBuf>,
+    /// `zero`: the reference tracked by PD alone.
+    #[arg(long)]
+    pub baseline: Option<String>,
+    #[arg(long)]
+    pub robot: String,
+    #[command(flatten)]
+    pub motions: MotionSelection,
+    /// Comma-separated σ values in degrees.
+    #[arg(long, default_value = "0")]
+    pub noise_deg: String,
+    /// Episodes per motion and noise level.
+    #[arg(long, default_value_t = 1)]
+    pub episodes: usize,
+    #[command(flatten)]
+    pub delta: DeltaArgs,
+    #[arg(long, default_value = "flat", value_parser = crate::commands::rollout::parse_terrain)]
+    pub terrain: ictrl_sim::env::TerrainKind,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Also write the report to this JSON file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }

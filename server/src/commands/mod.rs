@@ -12,6 +12,7 @@ pub mod robots;
 pub mod rollout;
 pub mod serve;
 mod stand;
+mod train;
 
 pub fn run(cli: Cli) -> Result<()> {
     let data = || DataDir::resolve(cli.data.as_deref()).context("finding the data directory");
@@ -25,6 +26,8 @@ pub fn run(cli: Cli) -> Result<()> {
             retarget::run(&data()?, &robot, &motion, out.as_deref(), json)
         }
         Some(Command::Rollout(args)) => rollout::run(&data()?, &args),
+        Some(Command::Train(args)) => train::train(&data()?, &args),
+        Some(Command::Eval(args)) => train::eval(&data()?, &args),
         Some(Command::Bench(BenchCommand::Retarget { robot, json })) => retarget::bench(&data()?, &robot, json),
         Some(Command::Bench(BenchCommand::Env { robot, motion, envs, seconds, json })) => {
             bench::env(&data()?, &robot, &motion, envs, seconds, json)

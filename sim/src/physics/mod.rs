@@ -7,4 +7,4 @@ mod world;
 
 pub use template::{BodyTemplate, JointTemplate, RobotTemplate};
 pub use terrain::Terrain;
-pub use world::{BASE_FRICTION, FootContact, GRAVITY_M_S2, PHYSICS_DT_S, RobotState, RobotWorld, SOLVER_ITERATIONS, TOUCH_DISTANCE_M, WorldParams};
+pub use world::{BASE_FRICTION, FootContact, GRAVITY_M_S2, PHYSICS_DT_S, RobotState, RobotWorld, TOUCH_DISTANCE_M, WorldParams};

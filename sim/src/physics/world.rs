@@ -8,7 +8,8 @@
 //! Decisions (ours): multibody (reduced-coordinate) joints, since impulse joints cannot hold a humanoid up
 //! (FACTS.md); force-based motors with stiffness in N·m/rad; self-collisions off (the reference motions
 //! are kinematically valid and contacts between the robot's own links cost more than they add; the robot
-//! collides with the ground); [`SOLVER_ITERATIONS`] solver iterations at 120 Hz.
+//! collides with the ground); the robot's `solver_iterations` at 120 Hz; bodies never sleep (a sleeping robot
+//! would ignore new PD targets, and a benchmark of sleeping robots measures nothing).
 
 use std::sync::Arc;
 
@@ -22,9 +23,6 @@ use crate::error::{Result, SimError};
 
 /// Physics rate: 120 Hz (SPEC §3).
 pub const PHYSICS_DT_S: f64 = 1.0 / 120.0;
-/// Solver iterations per physics step. Measured with `ictrl stand`: at 4 ATLAS (92 N·m ankles under 182 kg)
-/// tips over within 3 s; at 8 all five robots stand and joint errors halve (H1 0.077 → 0.024 rad).
-pub const SOLVER_ITERATIONS: usize = 8;
 /// Friction coefficient of robot and ground before randomization (ours).
 pub const BASE_FRICTION: f64 = 1.0;
 /// Standard gravity, pointing down the world's Z axis.
@@ -127,7 +125,9 @@ impl RobotWorld {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2 as f32);
         world.integration_parameters.dt = PHYSICS_DT_S as f32;
-        world.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
+        // rapier substeps once per solver iteration, recomputing the multibody mass matrix each time, so the
+        // cost of a step grows with this number (robot config `solver_iterations`, default 4).
+        world.integration_parameters.num_solver_iterations = robot.config.solver_iterations;
 
         let friction = (BASE_FRICTION * params.friction_scale) as f32;
         let ground = params.terrain.insert(&mut world, friction);
@@ -143,12 +143,17 @@ impl RobotWorld {
             let mut mass = body.mass;
             let s = scale_of(&params.mass_scales, bi) as f32;
             mass.set_mass(mass.mass() * s, true);
-            let rb = RigidBodyBuilder::dynamic().pose(convert::pose(&pose)).additional_mass_properties(mass).build();
+            let rb = RigidBodyBuilder::dynamic()
+                .pose(convert::pose(&pose))
+                .additional_mass_properties(mass)
+                .can_sleep(false)
+                .build();
             let handle = world.bodies.insert(rb);
             for (shape, in_body) in &body.shapes {
                 let collider = ColliderBuilder::new(shape.clone())
                     .position(convert::pose(in_body))
-                    .density(0.0)
+                    // The body's mass comes from the URDF inertias; skip computing hull mass properties.
+                    .mass_properties(MassProperties::new(Vector::ZERO, 0.0, Vector::ZERO))
                     .friction(friction)
                     .build();
                 let ch = world.colliders.insert_with_parent(collider, handle, &mut world.bodies);

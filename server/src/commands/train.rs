@@ -1,0 +1,168 @@
+//! `ictrl train` and `ictrl eval`: PPO training with APS, and SPEC §9 evaluation.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result, bail};
+use ictrl_learn::{Budget, EvalOptions, TrainConfig};
+use ictrl_motions::MotionLibrary;
+use ictrl_robots::{DataDir, Robot};
+use ictrl_sim::env::{EnvConfig, Randomization, Track};
+
+use crate::cli::{EvalArgs, MotionSelection, TrainArgs};
+use crate::references::ReferenceStore;
+
+/// Motion ids chosen on the command line.
+pub fn motion_ids(lib: &MotionLibrary, sel: &MotionSelection) -> Result<Vec<String>> {
+    let ids: Vec<String> = if sel.all {
+        lib.list().iter().map(|e| e.id.clone()).collect()
+    } else if let Some(c) = &sel.category {
+        let ids: Vec<String> = lib.in_category(c).iter().map(|e| e.id.clone()).collect();
+        if ids.is_empty() {
+            bail!("no motions in category '{c}'; known: {}", lib.categories().join(", "));
+        }
+        ids
+    } else if let Some(list) = &sel.motions {
+        let ids: Vec<String> = list.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
+        for id in &ids {
+            if lib.get(id).is_none() {
+                bail!("unknown motion '{id}' (see `ictrl motions`)");
+            }
+        }
+        ids
+    } else {
+        bail!("choose motions with --motions ID,ID, --category C or --all");
+    };
+    if ids.is_empty() {
+        bail!("no motions selected");
+    }
+    Ok(ids)
+}
+
+/// Retargeted tracks for `ids` on `robot`.
+pub fn tracks(data: &DataDir, robot: &Robot, ids: &[String]) -> Result<Vec<Arc<Track>>> {
+    let store = ReferenceStore::new(Arc::new(MotionLibrary::load(&data.motions_dir())?))?;
+    ids.iter().map(|id| Ok(store.get(robot, id)?.track.clone())).collect()
+}
+
+/// Raises `flag` on Ctrl-C (the trainer then checkpoints and stops).
+fn cancel_on_ctrl_c() -> Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            eprintln!("\nsecond Ctrl-C: exiting without waiting for the checkpoint");
+            std::process::exit(130);
+        }
+        eprintln!("\nCtrl-C: writing a checkpoint, then stopping (press again to exit at once)");
+    })
+    .context("installing the Ctrl-C handler")?;
+    Ok(flag)
+}
+
+pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
+    let robot = Robot::load(data, &args.robot)?;
+    let lib = MotionLibrary::load(&data.motions_dir())?;
+    let ids = motion_ids(&lib, &args.motions)?;
+    let budget = match (args.minutes, args.steps) {
+        (Some(m), None) => Budget::minutes(super::positive("minutes", m)?),
+        (None, Some(n)) => Budget::steps(n),
+        _ => bail!("give exactly one of --minutes M or --steps N"),
+    };
+    let mut config = TrainConfig::new(robot.name());
+    config.seed = args.seed;
+    config.budget = budget;
+    config.data_dir = Some(data.root().to_path_buf());
+    config.env = EnvConfig {
+        delta: args.delta.delta()?,
+        terrain: args.terrain,
+        randomization: if args.no_dr { Randomization::OFF } else { Randomization::default() },
+        ..EnvConfig::default()
+    };
+    if let Some(n) = args.envs {
+        config.ppo.num_envs = n;
+    }
+    config.validate()?;
+    eprintln!("retargeting {} motion(s) onto {} ...", ids.len(), robot.name());
+    let tracks = tracks(data, &robot, &ids)?;
+    let cancel = cancel_on_ctrl_c()?;
+    let out = &args.out;
+    let summary = ictrl_learn::train(config, tracks, out, args.resume, cancel, |log| {
+        let m = &log.metrics;
+        let get = |k: &str| m.get(k).copied().unwrap_or(f64::NAN);
+        eprintln!(
+            "iter {:>5}  steps {:>9}  {:>7.0} s  SPS {:>6.0}  return {:>8.2}  reward/step {:>6.3}  living {:>4.2}  success {:>4.2}{}",
+            log.iteration,
+            log.global_step,
+            log.time_s,
+            get("charts/SPS"),
+            get("charts/episodic_return"),
+            get("reward/total"),
+            get("train/living_rate"),
+            get("train/success_rate"),
+            log.checkpoint.as_ref().map(|c| format!("  checkpoint {}", c.display())).unwrap_or_default(),
+        );
+    })?;
+    eprintln!(
+        "stopped ({:?}) after {} iterations, {} env steps; latest checkpoint {}; metrics in {}",
+        summary.stop,
+        summary.iterations,
+        summary.global_step,
+        summary.checkpoint.as_ref().map(|c| c.display().to_string()).unwrap_or_else(|| "none".into()),
+        out.join(ictrl_learn::METRICS_FILE).display()
+    );
+    Ok(())
+}
+
+pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
+    let robot = Robot::load(data, &args.robot)?;
+    let lib = MotionLibrary::load(&data.motions_dir())?;
+    let ids = motion_ids(&lib, &args.motions)?;
+    let noise: Vec<f64> = args
+        .noise_deg
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().with_context(|| format!("--noise-deg: '{s}' is not a number")))
+        .collect::<Result<_>>()?;
+    let options = EvalOptions {
+        env: EnvConfig { delta: args.delta.delta()?, terrain: args.terrain, ..EnvConfig::evaluation() },
+        episodes: args.episodes,
+        noise_deg: noise,
+        seed: args.seed,
+    };
+    options.validate()?;
+    let tracks = tracks(data, &robot, &ids)?;
+    let report = match (&args.checkpoint, args.baseline.as_deref()) {
+        (Some(dir), None) => ictrl_learn::evaluate_checkpoint(dir, &tracks, &options, Some(data.root()))?,
+        (None, Some("zero")) => ictrl_learn::evaluate_zero(robot.name(), &tracks, &options, Some(data.root()))?,
+        (None, Some(b)) => bail!("unknown baseline '{b}' (only 'zero')"),
+        _ => bail!("give exactly one of --checkpoint DIR or --baseline zero"),
+    };
+    if let Some(path) = &args.out {
+        write_json(path, &report)?;
+    }
+    if args.json {
+        return super::print_json(&report);
+    }
+    for level in &report.levels {
+        let m = &level.mean;
+        println!(
+            "σ = {:>4.1}°: living {:>5.1} %  success {:>5.1} %  style {:.3} m  root {:.3} m  root rot {:.1}°  ({} rollouts)",
+            level.noise_deg,
+            100.0 * m.living_rate,
+            100.0 * m.success_rate,
+            m.style_dist_m,
+            m.root_pos_dist_m,
+            m.root_rot_dist_deg,
+            m.rollouts
+        );
+    }
+    Ok(())
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_vec_pretty(value)?).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
