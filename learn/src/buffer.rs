@@ -93,12 +93,12 @@ impl RolloutBuffer {
     pub fn compute_gae(&mut self, next_values: &[f32], gamma: f64, gae_lambda: f64) {
         let (n, steps) = (self.num_envs, self.num_steps);
         let (gamma, lambda) = (gamma as f32, gae_lambda as f32);
-        for e in 0..n {
+        for (e, &bootstrap) in next_values.iter().enumerate().take(n) {
             let mut last_gae = 0.0f32;
             for t in (0..steps).rev() {
                 let i = t * n + e;
                 let next_nonterminal = if self.ended[i] { 0.0 } else { 1.0 };
-                let next_value = if t + 1 == steps { next_values[e] } else { self.values[i + n] };
+                let next_value = if t + 1 == steps { bootstrap } else { self.values[i + n] };
                 let delta = self.rewards[i] + gamma * next_value * next_nonterminal - self.values[i];
                 last_gae = delta + gamma * lambda * next_nonterminal * last_gae;
                 self.advantages[i] = last_gae;

@@ -53,4 +53,4 @@ pub use normalizer::{ObsNormalizer, RewardScaler, RunningMeanStd};
 pub use policy::CheckpointPolicy;
 pub use ppo::{IterationStats, Ppo, UpdateStats};
 pub use rollout::{EpisodeRecord, TrainEnvs};
-pub use trainer::{IterationLog, METRICS_FILE, StopReason, TrainSummary, read_metrics, train};
+pub use trainer::{IterationLog, METRICS_FILE, MetricsLine, StopReason, TrainSummary, read_metrics, train};

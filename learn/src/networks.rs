@@ -73,7 +73,7 @@ impl Mlp {
 }
 
 /// Configuration of the [`Actor`].
-#[derive(Config, Debug)]
+#[derive(Config, Debug, PartialEq)]
 pub struct ActorConfig {
     /// Length of the actor observation (`ObsLayout::actor(dof).size()`).
     pub obs_dim: usize,
@@ -145,7 +145,7 @@ impl Actor {
 }
 
 /// Configuration of the [`Critic`].
-#[derive(Config, Debug)]
+#[derive(Config, Debug, PartialEq)]
 pub struct CriticConfig {
     /// Length of the privileged critic observation (`ObsLayout::critic(dof).size()`).
     pub obs_dim: usize,
@@ -269,10 +269,10 @@ mod tests {
         let obs = Tensor::<2>::ones([5, 10], &device);
         let mean = actor.forward(obs);
         assert_eq!(mean.dims(), [5, 3]);
-        let m: Vec<f32> = mean.clone().into_data().into_vec().expect("f32");
+        let m: Vec<f32> = mean.clone().into_data().try_into_vec().expect("f32");
         assert!(m.iter().all(|x| x.abs() < 0.5), "policy output gain 0.01 keeps the mean small: {m:?}");
         // log N(μ | μ, 1) = −½ ln 2π per dimension
-        let lp: Vec<f32> = actor.log_prob(mean.clone(), mean).into_data().into_vec().expect("f32");
+        let lp: Vec<f32> = actor.log_prob(mean.clone(), mean).into_data().try_into_vec().expect("f32");
         assert_eq!(lp.len(), 5);
         assert!(lp.iter().all(|x| (x + 3.0 * HALF_LN_2PI).abs() < 1e-5), "{lp:?}");
         let h: f32 = actor.entropy().into_scalar();
@@ -284,8 +284,8 @@ mod tests {
     fn same_seed_same_weights() {
         let device = Device::flex();
         let cfg = ActorConfig::new(6, 2).with_hidden_size(8).with_hidden_layers(2).with_init_seed(9);
-        let a: Vec<f32> = cfg.init(&device).mlp.hidden[0].weight.val().into_data().into_vec().expect("f32");
-        let b: Vec<f32> = cfg.init(&device).mlp.hidden[0].weight.val().into_data().into_vec().expect("f32");
+        let a: Vec<f32> = cfg.init(&device).mlp.hidden[0].weight.val().into_data().try_into_vec().expect("f32");
+        let b: Vec<f32> = cfg.init(&device).mlp.hidden[0].weight.val().into_data().try_into_vec().expect("f32");
         assert_eq!(a, b);
     }
 }

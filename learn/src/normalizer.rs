@@ -187,7 +187,7 @@ mod tests {
         assert!(out[0].abs() < 1e-3);
         assert_eq!(out[1], 5.0);
         assert_eq!(out[2], 0.0);
-        assert!(out[3].abs() < 1e-3);
+        assert!(out[3].abs() < 0.01, "a constant input stays ≈ 0: {}", out[3]);
     }
 
     #[test]

@@ -118,7 +118,7 @@ impl CheckpointPolicy {
     /// Mean actions for a batch of raw actor observations (`[n, obs_dim]` row-major) → `[n, dof]`.
     pub fn act_batch(&self, actor_obs: &[f32]) -> Result<Vec<f32>> {
         let d = self.obs_dim();
-        if actor_obs.len() % d != 0 || actor_obs.is_empty() {
+        if !actor_obs.len().is_multiple_of(d) || actor_obs.is_empty() {
             return Err(LearnError::Invalid(format!(
                 "observations of {} values are not rows of {d}",
                 actor_obs.len()

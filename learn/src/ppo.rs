@@ -79,6 +79,10 @@ pub struct IterationStats {
     pub reward_terms: RewardTerms,
     pub update: UpdateStats,
     pub rollout_s: f64,
+    /// Part of `rollout_s` spent stepping and resetting the environments.
+    pub env_s: f64,
+    /// Part of `rollout_s` spent in network inference (actor and critic forwards).
+    pub inference_s: f64,
     pub learner_s: f64,
     /// The update stopped early because of the cancel flag.
     pub cancelled: bool,
@@ -151,8 +155,10 @@ impl Ppo {
             self.critic_norm.update(envs.critic_obs());
             let actor_obs = self.actor_norm.normalize(envs.actor_obs());
             let critic_obs = self.critic_norm.normalize(envs.critic_obs());
+            let ti = Instant::now();
             let mean = to_vec(policy.actor.forward(tensor2(actor_obs.clone(), n, da, &infer)))?;
             let values = to_vec(policy.critic.forward(tensor2(critic_obs.clone(), n, dc, &infer)))?;
+            stats.inference_s += ti.elapsed().as_secs_f64();
 
             let mut actions = vec![0.0f32; n * dof];
             let mut logprobs = vec![logp_const; n];
@@ -164,7 +170,9 @@ impl Ppo {
                 }
             }
 
+            let te = Instant::now();
             let batch = envs.step(&actions)?;
+            stats.env_s += te.elapsed().as_secs_f64();
             reward_sum += batch.rewards.iter().sum::<f64>();
             terms.add(&batch.terms);
             let mut rewards: Vec<f64> = if self.config.norm_reward {
@@ -179,7 +187,9 @@ impl Ppo {
                 for obs in batch.final_critic_obs.iter().flatten() {
                     rows.extend(self.critic_norm.normalize(obs));
                 }
+                let ti = Instant::now();
                 let v = to_vec(policy.critic.forward(tensor2(rows, finals.len(), dc, &infer)))?;
+                stats.inference_s += ti.elapsed().as_secs_f64();
                 for (&e, v) in finals.iter().zip(v) {
                     rewards[e] += self.config.gamma * f64::from(v);
                 }
@@ -405,5 +415,5 @@ fn tensor1(data: Vec<f32>, device: &Device) -> Tensor<1> {
 
 /// A tensor's values as `f32`s.
 pub(crate) fn to_vec<const D: usize>(t: Tensor<D>) -> Result<Vec<f32>> {
-    t.into_data().into_vec::<f32>().map_err(|e| LearnError::Invalid(format!("tensor data: {e:?}")))
+    t.into_data().try_into_vec::<f32>().map_err(|e| LearnError::Invalid(format!("tensor data: {e:?}")))
 }

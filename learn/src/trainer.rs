@@ -57,7 +57,7 @@ pub struct IterationLog {
     /// `losses/old_approx_kl`, `losses/approx_kl`, `losses/clipfrac`, `losses/explained_variance`,
     /// `losses/grad_norm`, `reward/<term>` (mean per step) and `reward/total`, `train/living_rate` and
     /// `train/success_rate` (over episodes finished in the iteration), `train/episodes`,
-    /// `aps/completions`, `aps/mean_priority`, `aps/mean_start_frac`, `perf/rollout_s`, `perf/learner_s`,
+    /// `aps/completions`, `aps/mean_priority`, `aps/mean_start_frac`, `perf/rollout_s` (of which `perf/env_s` and `perf/inference_s`), `perf/learner_s`,
     /// `perf/iteration_SPS`.
     pub metrics: BTreeMap<String, f64>,
     /// The scheduler's state (`[{motion, frames, N, P, S}]`).
@@ -66,14 +66,14 @@ pub struct IterationLog {
     pub checkpoint: Option<PathBuf>,
 }
 
-/// One line of `metrics.jsonl`: the log without the APS table.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct MetricsLine {
-    iteration: u64,
-    global_step: u64,
-    time_s: f64,
+/// One line of `metrics.jsonl`: the log without the APS table, metrics flattened into the object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetricsLine {
+    pub iteration: u64,
+    pub global_step: u64,
+    pub time_s: f64,
     #[serde(flatten)]
-    metrics: BTreeMap<String, f64>,
+    pub metrics: BTreeMap<String, f64>,
 }
 
 /// Why training stopped.
@@ -336,6 +336,8 @@ fn iteration_log(
     put("aps/mean_priority", priority);
     put("aps/mean_start_frac", start);
     put("perf/rollout_s", stats.rollout_s);
+    put("perf/env_s", stats.env_s);
+    put("perf/inference_s", stats.inference_s);
     put("perf/learner_s", stats.learner_s);
     put("perf/iteration_SPS", stats.env_steps as f64 / (stats.rollout_s + stats.learner_s).max(1e-9));
     IterationLog {
@@ -387,16 +389,14 @@ fn truncate_metrics(out_dir: &Path, iteration: u64) -> Result<()> {
     fs::rename(&tmp, &path).map_err(LearnError::io(format!("replacing {}", path.display())))
 }
 
-/// Reads `metrics.jsonl` of a run as `(iteration, global_step, metrics)` rows.
-pub fn read_metrics(run_dir: &Path) -> Result<Vec<(u64, u64, BTreeMap<String, f64>)>> {
+/// Reads `metrics.jsonl` of a run.
+pub fn read_metrics(run_dir: &Path) -> Result<Vec<MetricsLine>> {
     let path = run_dir.join(METRICS_FILE);
     let text = fs::read_to_string(&path).map_err(LearnError::io(format!("reading {}", path.display())))?;
     text.lines()
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
-            serde_json::from_str::<MetricsLine>(l)
-                .map(|m| (m.iteration, m.global_step, m.metrics))
-                .map_err(|e| checkpoint::record_error(&path, e))
+            serde_json::from_str::<MetricsLine>(l).map_err(|e| checkpoint::record_error(&path, e))
         })
         .collect()
 }

@@ -6,7 +6,7 @@
 //! ```
 //!
 //! Frames per second count the retargeting alone (not BVH parsing), on one thread. Set `VERBOSE=1` for one
-//! line per clip.
+//! line per clip, `KINEMATIC_CONFIG='{"smoothness_weight": 0.2}'` (JSON) to change settings.
 
 use ictrl_motions::MotionLibrary;
 use ictrl_motions::retarget::{KinematicRetargeter, retarget_with_report};
@@ -24,7 +24,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .iter()
         .map(|e| Ok((e.id.clone(), library.load_clip(&e.id)?)))
         .collect::<Result<_, ictrl_motions::LibraryError>>()?;
-    let retargeter = KinematicRetargeter::default();
+    // `KINEMATIC_CONFIG='{"smoothness_weight": 0.2}'` overrides settings (the rest keep their defaults).
+    let retargeter = match std::env::var("KINEMATIC_CONFIG") {
+        Ok(json) => KinematicRetargeter::new(serde_json::from_str(&json)?),
+        Err(_) => KinematicRetargeter::default(),
+    };
     println!(
         "| robot | frames | limb error mean / max (°) | worst clip mean (°) | limit violations | max foot penetration (mm) | contact foot height (mm) | foot slide per contact (mm) | human slide per contact (mm) | frames/s |"
     );

@@ -1,31 +1,23 @@
-use ictrl_robots::{DataDir, Robot, Geometry};
-use nalgebra::{Isometry3, Point3, Vector3};
+mod common;
+use ictrl_motions::retarget::{KinematicRetargeter, Retargeter, RetargetMap};
+use ictrl_robots::{DataDir, Robot};
 #[test]
 fn explore() {
     let data = DataDir::resolve(None).unwrap();
-    for name in ["bruce", "h1", "g1", "atlas", "jvrc1"] {
+    let lib = common::library();
+    for name in ["atlas", "g1", "h1"] {
         let robot = Robot::load(&data, name).unwrap();
-        let q = vec![0.0; robot.dof()];
-        let poses = robot.model.forward_kinematics(&Isometry3::identity(), &q);
-        println!("=== {name} scale {}", robot.config.scale);
-        for (link, pose) in robot.model.links.iter().zip(&poses) {
-            if link.collisions.is_empty() { continue; }
-            let mut lo = Vector3::repeat(f64::INFINITY); let mut hi = -lo;
-            for c in &link.collisions {
-                let p = pose * c.origin;
-                let pts: Vec<Point3<f64>> = match &c.geometry {
-                    Geometry::Points(v) => v.iter().map(|x| p * x).collect(),
-                    Geometry::Box { half_extents: h } => { let mut v = vec![]; for sx in [-1.,1.] { for sy in [-1.,1.] { for sz in [-1.,1.] { v.push(p * Point3::new(sx*h.x, sy*h.y, sz*h.z)); }}} v }
-                    Geometry::Sphere { radius } => vec![p * Point3::new(*radius,0.,0.), p*Point3::new(-radius,0.,0.), p*Point3::new(0.,0.,*radius), p*Point3::new(0.,0.,-radius)],
-                    Geometry::Cylinder { radius, half_length } | Geometry::Capsule { radius, half_length } => { let mut v = vec![]; for s in [-1., 1.] { for (a,b) in [(1.,0.),(-1.,0.),(0.,1.),(0.,-1.)] { v.push(p * Point3::new(a*radius, b*radius, s*half_length)); } } v }
-                };
-                for x in pts { lo = lo.inf(&x.coords); hi = hi.sup(&x.coords); }
+        let (mut single, mut ns, mut double, mut nd) = (0.0, 0, 0.0, 0);
+        for clip in ["cmu_07_01", "cmu_02_05", "cmu_13_29", "cmu_08_01"] {
+            let human = lib.load_clip(clip).unwrap();
+            let r = KinematicRetargeter::default().retarget(&robot, &human).unwrap();
+            let map = RetargetMap::new(&robot, &human).unwrap();
+            for f in &r.frames {
+                let poses = robot.model.forward_kinematics(&f.root_pose_world(), &f.q_ref_rad);
+                let low = map.feet_min_z(&poses);
+                match f.contacts { [true, true] => { double += low[0] + low[1]; nd += 2; } [true, false] => { single += low[0]; ns += 1; } [false, true] => { single += low[1]; ns += 1; } _ => {} }
             }
-            let r = pose.rotation.to_rotation_matrix();
-            let o = pose.translation.vector;
-            println!("{:28} o [{:6.3} {:6.3} {:6.3}] bbox x[{:6.3},{:6.3}] y[{:6.3},{:6.3}] z[{:6.3},{:6.3}] rot x{:?} z{:?} parent {:?}", link.name, o.x,o.y,o.z, lo.x,hi.x,lo.y,hi.y,lo.z,hi.z,
-              r.matrix().column(0).iter().map(|v| (v*100.).round()/100.).collect::<Vec<_>>(), r.matrix().column(2).iter().map(|v| (v*100.).round()/100.).collect::<Vec<_>>(), link.parent.map(|p| robot.model.links[p].name.clone()));
         }
-        for j in &robot.model.joints { print!("{} [{:.2},{:.2}] ", j.name, j.lower_rad, j.upper_rad); } println!();
+        println!("{name}: single-support contact height {:.1} mm ({ns}), double-support {:.1} mm ({nd})", single / ns as f64 * 1e3, double / nd as f64 * 1e3);
     }
 }

@@ -42,14 +42,20 @@ const FORMAT_VERSION: u32 = 1;
 
 /// The cache directory: `$ICTRL_CACHE`, else `$XDG_CACHE_HOME/ictrl`, else `$HOME/.cache/ictrl`.
 pub fn default_cache_dir() -> Result<PathBuf> {
-    let var = |name: &str| std::env::var_os(name).filter(|v| !v.is_empty()).map(PathBuf::from);
-    if let Some(dir) = var(CACHE_ENV) {
+    let var = |name: &str| std::env::var_os(name).map(PathBuf::from);
+    cache_dir_from(var(CACHE_ENV), var("XDG_CACHE_HOME"), var("HOME"))
+}
+
+/// [`default_cache_dir`] for given values of `ICTRL_CACHE`, `XDG_CACHE_HOME` and `HOME` (empty = unset).
+pub fn cache_dir_from(ictrl_cache: Option<PathBuf>, xdg_cache_home: Option<PathBuf>, home: Option<PathBuf>) -> Result<PathBuf> {
+    let set = |v: Option<PathBuf>| v.filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = set(ictrl_cache) {
         return Ok(dir);
     }
-    if let Some(dir) = var("XDG_CACHE_HOME") {
+    if let Some(dir) = set(xdg_cache_home) {
         return Ok(dir.join("ictrl"));
     }
-    var("HOME").map(|home| home.join(".cache").join("ictrl")).ok_or(RetargetError::NoCacheDir)
+    set(home).map(|home| home.join(".cache").join("ictrl")).ok_or(RetargetError::NoCacheDir)
 }
 
 /// What the cache held for a request.
@@ -227,4 +233,24 @@ fn read_entry(path: &Path, key: &str, robot: &Robot, clip_id: &str, tag: &str) -
         return Err(CacheOutcome::Stale);
     }
     Ok(payload)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cache_dir_precedence() {
+        let p = |s: &str| Some(PathBuf::from(s));
+        assert_eq!(cache_dir_from(p("/c"), p("/x"), p("/h")).ok(), p("/c"));
+        assert_eq!(cache_dir_from(p(""), p("/x"), p("/h")).ok(), p("/x/ictrl"));
+        assert_eq!(cache_dir_from(None, None, p("/h")).ok(), p("/h/.cache/ictrl"));
+        assert!(matches!(cache_dir_from(None, p(""), None), Err(RetargetError::NoCacheDir)));
+    }
+
+    #[test]
+    fn file_names_are_safe() {
+        assert_eq!(file_safe("cmu_07_01"), "cmu_07_01");
+        assert_eq!(file_safe("../a b/c"), ".._a_b_c");
+    }
 }

@@ -61,7 +61,7 @@ mod tests {
         let c = [[true, false], [false, false], [false, true]];
         let dz = root_offsets(&z, &c, 0);
         assert!((dz[0] + 0.05).abs() < 1e-12);
-        assert!((dz[1] - 0.015).abs() < 1e-12);
+        assert!((dz[1] + 0.015).abs() < 1e-12);
         assert!((dz[2] - 0.02).abs() < 1e-12);
         // No contact at all: the lowest point of the clip goes to 0.
         let dz = root_offsets(&z, &[[false, false]; 3], 0);

@@ -7,6 +7,8 @@
 //! * segment: `w_seg · (û − û_h)`, `û = (p_b − p_a)/|p_b − p_a|`, so `∂û = (I − ûûᵀ)(∂p_b − ∂p_a)/|p_b − p_a|`;
 //! * frame: `w_frame · (R eₖ − R_t eₖ)` for the link's x and z axes, `R_t = R_h · R_zero_pose`;
 //! * effector: `w_pos · ((p − p_anchor) − t)`;
+//! * double support: `w_level · (z_low_left − z_low_right)`, the lowest collision points of the two feet (the
+//!   derivative of a minimum is that of its lowest point, held fixed in its link);
 //! * smoothness `w_smooth · (q − q_prev)` and a weak pull to the default pose `w_default · (q − q_default)`.
 //!
 //! Each step solves `(JᵀJ + μI) Δ = −Jᵀr` over the joints not held at a bound (a joint at its lower bound whose
@@ -15,7 +17,7 @@
 //! an accepted step divides it by three.
 
 use ictrl_robots::{LinkMotion, Robot};
-use nalgebra::{Isometry3, Matrix3, Vector3};
+use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
 
 use crate::retarget::kinematic::KinematicConfig;
 use crate::retarget::mapping::RetargetMap;
@@ -30,6 +32,10 @@ pub(crate) struct FrameTargets {
     pub frame_axes: Vec<[Vector3<f64>; 2]>,
     /// Target `p − p_anchor` per effector of the map, m.
     pub effector_rel: Vec<Vector3<f64>>,
+    /// Residual weight per effector (feet weigh more while in contact), per m.
+    pub effector_weights: Vec<f64>,
+    /// Both feet are in contact: their lowest points should be at one height.
+    pub level_feet: bool,
 }
 
 /// Reusable buffers and the static problem data of one robot.
@@ -43,6 +49,8 @@ pub(crate) struct IkSolver<'a> {
     default_q: Vec<f64>,
     /// Per dof: the link it moves and its axis in that link's frame.
     dof_axes: Vec<(usize, Vector3<f64>)>,
+    /// Links whose pose the solver reads (points, frames, feet, dofs, and their ancestors).
+    needed: Vec<bool>,
     poses: Vec<Isometry3<f64>>,
     axis_w: Vec<Vector3<f64>>,
     origin_w: Vec<Vector3<f64>>,
@@ -70,6 +78,22 @@ impl<'a> IkSolver<'a> {
             .collect();
         let lower: Vec<f64> = joints.iter().map(|j| j.lower_rad).collect();
         let upper: Vec<f64> = joints.iter().map(|j| j.upper_rad).collect();
+        let links = &robot.model.links;
+        let mut needed = vec![false; links.len()];
+        let used = map
+            .points
+            .iter()
+            .map(|p| p.link)
+            .chain(map.frames.iter().map(|f| f.link))
+            .chain(map.foot_shapes.iter().flatten().map(|(l, _)| *l))
+            .chain(joints.iter().map(|j| j.link));
+        for link in used {
+            let mut at = Some(link);
+            while let Some(l) = at {
+                needed[l] = true;
+                at = links[l].parent;
+            }
+        }
         let default_q = robot.default_q_rad.iter().zip(lower.iter().zip(&upper)).map(|(q, (l, u))| q.clamp(*l, *u)).collect();
         Self {
             robot,
@@ -80,7 +104,8 @@ impl<'a> IkSolver<'a> {
             upper,
             default_q,
             dof_axes,
-            poses: Vec::new(),
+            needed,
+            poses: vec![Isometry3::identity(); links.len()],
             axis_w: vec![Vector3::zeros(); n],
             origin_w: vec![Vector3::zeros(); n],
             points_w: vec![Vector3::zeros(); map.points.len()],
@@ -101,8 +126,9 @@ impl<'a> IkSolver<'a> {
     }
 
     /// Solves one frame in place: `q` is the warm start on entry (clamped into the limits) and the solution on
-    /// return; `q_prev` is what the smoothness term pulls towards. Returns the number of iterations.
-    pub fn solve(&mut self, q: &mut [f64], q_prev: &[f64], targets: &FrameTargets, max_iterations: usize) -> usize {
+    /// return; `q_prev` is what the smoothness term pulls towards. Returns the final cost; the solver is left
+    /// linearised at the returned `q` ([`Self::poses`] are its link poses).
+    pub fn solve(&mut self, q: &mut [f64], q_prev: &[f64], targets: &FrameTargets, max_iterations: usize) -> f64 {
         for (i, v) in q.iter_mut().enumerate() {
             *v = v.clamp(self.lower[i], self.upper[i]);
         }
@@ -116,9 +142,9 @@ impl<'a> IkSolver<'a> {
                 continue;
             }
             let mut max_step: f64 = 0.0;
-            for i in 0..self.n {
-                self.q_try[i] = (q[i] + self.step[i]).clamp(self.lower[i], self.upper[i]);
-                max_step = max_step.max((self.q_try[i] - q[i]).abs());
+            for (i, (q_try, q)) in self.q_try.iter_mut().zip(q.iter()).enumerate() {
+                *q_try = (q + self.step[i]).clamp(self.lower[i], self.upper[i]);
+                max_step = max_step.max((*q_try - q).abs());
             }
             if max_step < self.cfg.tolerance_rad {
                 break;
@@ -136,12 +162,52 @@ impl<'a> IkSolver<'a> {
                 cost = self.linearize(q, q_prev, targets);
             }
         }
-        iterations
+        cost
     }
 
-    /// Link poses of the last linearisation point.
+    /// Re-linearises at `q` (so [`Self::poses`] are `q`'s) and returns its cost.
+    pub fn evaluate(&mut self, q: &[f64], q_prev: &[f64], targets: &FrameTargets) -> f64 {
+        self.linearize(q, q_prev, targets)
+    }
+
+    /// Dofs to re-seed because a segment is off by more than `max_angle_rad` at `q` (the last linearisation
+    /// point) while a joint of its chain is at a limit: the dofs of those segments that do not also move the
+    /// torso point (`Spine1`). Sorted, de-duplicated.
+    pub fn stuck_dofs(&self, q: &[f64], targets: &FrameTargets, max_angle_rad: f64, out: &mut Vec<usize>) {
+        out.clear();
+        let min_cos = max_angle_rad.cos();
+        for (s, seg) in self.map.segments.iter().enumerate() {
+            let d = self.points_w[seg.robot[1]] - self.points_w[seg.robot[0]];
+            let cos = d.dot(&targets.segment_dirs[s]) / d.norm().max(1e-12);
+            let at_limit = seg.dofs.iter().any(|&(j, _, _)| q[j] <= self.lower[j] || q[j] >= self.upper[j]);
+            if cos < min_cos && at_limit {
+                out.extend(seg.dofs.iter().map(|d| d.0).filter(|d| !self.map.torso_dofs.contains(d)));
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+
+    /// Link poses of the last linearisation point (only the links the solver reads, which include the feet).
     pub fn poses(&self) -> &[Isometry3<f64>] {
         &self.poses
+    }
+
+    /// [`ictrl_robots::KinematicModel::forward_kinematics_into`] restricted to the links the solver reads (the
+    /// others keep stale poses): JVRC-1's 24 finger links, for one, are skipped.
+    fn forward_kinematics(&mut self, root: &Isometry3<f64>, q: &[f64]) {
+        for (i, link) in self.robot.model.links.iter().enumerate() {
+            if !self.needed[i] {
+                continue;
+            }
+            self.poses[i] = match (link.parent, &link.motion) {
+                (None, _) | (_, LinkMotion::Root) => *root,
+                (Some(p), LinkMotion::Fixed { .. }) => self.poses[p] * link.origin,
+                (Some(p), LinkMotion::Revolute { axis, dof }) => {
+                    self.poses[p] * link.origin * UnitQuaternion::from_axis_angle(axis, q[*dof])
+                }
+            };
+        }
     }
 
     /// Runs forward kinematics at `q` and fills the Gauss–Newton system `h = JᵀJ` (lower triangle),
@@ -149,7 +215,7 @@ impl<'a> IkSolver<'a> {
     fn linearize(&mut self, q: &[f64], q_prev: &[f64], t: &FrameTargets) -> f64 {
         let n = self.n;
         let cfg = self.cfg;
-        self.robot.model.forward_kinematics_into(&t.root, q, &mut self.poses);
+        self.forward_kinematics(&t.root, q);
         for (d, (link, axis)) in self.dof_axes.iter().enumerate() {
             let pose = &self.poses[*link];
             self.axis_w[d] = pose.rotation * axis;
@@ -187,8 +253,12 @@ impl<'a> IkSolver<'a> {
         }
         for (f, frame) in map.frames.iter().enumerate() {
             let rot = self.poses[frame.link].rotation * frame.rest.inverse();
-            let w = if frame.human_name.ends_with("Foot") { cfg.foot_frame_weight } else { cfg.torso_frame_weight };
-            for (k, axis) in [Vector3::x(), Vector3::z()].iter().enumerate() {
+            let weights = if frame.human_name.ends_with("Foot") {
+                [cfg.foot_heading_weight, cfg.foot_sole_weight]
+            } else {
+                [cfg.torso_frame_weight; 2]
+            };
+            for (k, (axis, w)) in [Vector3::x(), Vector3::z()].iter().zip(weights).enumerate() {
                 let a = rot * axis;
                 let r = (a - t.frame_axes[f][k]) * w;
                 self.cols.clear();
@@ -204,7 +274,7 @@ impl<'a> IkSolver<'a> {
                 Some(a) => self.points_w[a],
                 None => t.root.translation.vector,
             };
-            let w = if eff.anchor.is_none() { cfg.foot_position_weight } else { cfg.hand_position_weight };
+            let w = t.effector_weights[e];
             let r = ((p - anchor) - t.effector_rel[e]) * w;
             self.cols.clear();
             for &(j, in_p, in_anchor) in &eff.dofs {
@@ -220,6 +290,24 @@ impl<'a> IkSolver<'a> {
             }
             cost += accumulate(&mut self.h, &mut self.g, n, eff.dofs.iter().map(|d| d.0), &self.cols, &r);
         }
+        if t.level_feet {
+            let low = map.feet_lowest_points(&self.poses);
+            let w = cfg.double_support_level_weight;
+            let r = Vector3::new(0.0, 0.0, (low[0].z - low[1].z) * w);
+            self.cols.clear();
+            for &(j, in_left, in_right) in &map.feet_dofs {
+                let (om, o) = (self.axis_w[j], self.origin_w[j]);
+                let mut dz = 0.0;
+                if in_left {
+                    dz += om.cross(&(low[0] - o)).z;
+                }
+                if in_right {
+                    dz -= om.cross(&(low[1] - o)).z;
+                }
+                self.cols.push(Vector3::new(0.0, 0.0, dz * w));
+            }
+            cost += accumulate(&mut self.h, &mut self.g, n, map.feet_dofs.iter().map(|d| d.0), &self.cols, &r);
+        }
         let (ws, wd) = (cfg.smoothness_weight * cfg.smoothness_weight, cfg.default_pose_weight * cfg.default_pose_weight);
         for i in 0..n {
             let (ds, dd) = (q[i] - q_prev[i], q[i] - self.default_q[i]);
@@ -234,8 +322,8 @@ impl<'a> IkSolver<'a> {
     fn solve_step(&mut self, q: &[f64], mu: f64) -> bool {
         let n = self.n;
         self.free.clear();
-        for i in 0..n {
-            let held = (q[i] <= self.lower[i] && self.g[i] > 0.0) || (q[i] >= self.upper[i] && self.g[i] < 0.0);
+        for (i, &qi) in q.iter().enumerate() {
+            let held = (qi <= self.lower[i] && self.g[i] > 0.0) || (qi >= self.upper[i] && self.g[i] < 0.0);
             if !held {
                 self.free.push(i);
             }
@@ -286,7 +374,7 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], m: usize) -> bool {
         for k in 0..j {
             d -= a[j * m + k] * a[j * m + k];
         }
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();
@@ -320,10 +408,9 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], m: usize) -> bool {
 mod tests {
     use super::*;
     use crate::library::MotionLibrary;
-    use crate::retarget::kinematic::frame_targets;
+    use crate::retarget::kinematic::{TargetState, frame_targets};
     use ictrl_robots::{DataDir, robot_names};
-    use nalgebra::UnitQuaternion;
-
+    
     /// The analytic gradient `Jᵀr` must match central differences of the cost `|r|²` (= 2·Jᵀr) on every robot.
     #[test]
     fn analytic_gradient_matches_finite_differences() {
@@ -336,7 +423,7 @@ mod tests {
             let cfg = KinematicConfig::default();
             let mut solver = IkSolver::new(&robot, &map, &cfg);
             let mut targets = FrameTargets::default();
-            frame_targets(&map, &human, 200, robot.config.scale, &mut UnitQuaternion::identity(), &mut targets);
+            frame_targets(&map, &human, 200, &cfg, [true, false], &mut TargetState::default(), &mut targets);
             // A pose inside the limits, away from the default.
             let q: Vec<f64> = robot.model.joints.iter().enumerate()
                 .map(|(i, j)| j.lower_rad + (j.upper_rad - j.lower_rad) * (0.3 + 0.4 * ((i * 7 % 5) as f64 / 5.0)))

@@ -3,7 +3,8 @@
 //! For every human frame:
 //!
 //! 1. root position = human `Hips` position × `robot.config.scale`; root orientation = the human pelvis frame
-//!    (hips left–right axis, `Hips→Spine` up axis) relative to its rest value ([`RetargetMap::root_rotation`]);
+//!    (hips left–right axis, `Hips→Spine` or `Hips→Spine1` up axis as the robot config says) relative to its rest
+//!    value ([`RetargetMap::root_rotation`]);
 //! 2. the actuated joint angles minimise the weighted mismatch of segment directions, foot and torso
 //!    orientations and hand/foot positions ([`RetargetMap`], `ik.rs`), strictly within the joint limits,
 //!    warm-started from the previous frame and pulled towards it (smoothness);
@@ -35,12 +36,22 @@ const ALGORITHM_REVISION: u32 = 1;
 pub struct KinematicConfig {
     /// Weight of each segment direction (default: `1.0`).
     pub segment_weight: f64,
-    /// Weight of the foot orientations (default: `1.0`).
-    pub foot_frame_weight: f64,
+    /// Weight of the foot sole normal (the foot link's zero-pose z axis) against the human foot's (default: `1.0`).
+    pub foot_sole_weight: f64,
+    /// Weight of the foot forward axis (zero-pose x) against the human foot's; low, because human feet turn out
+    /// from the knee's plane and robot feet cannot (default: `0.3`).
+    pub foot_heading_weight: f64,
     /// Weight of the torso orientation (default: `0.5`).
     pub torso_frame_weight: f64,
-    /// Weight of the foot positions relative to the root, per m (default: `2.0`).
+    /// Weight of a swinging foot's position relative to the root, per m (default: `2.0`).
     pub foot_position_weight: f64,
+    /// Weight of the position of a foot in contact, per m; high so planted feet stay planted (default: `8.0`).
+    pub contact_foot_position_weight: f64,
+    /// Weight of the height difference of the two feet's lowest points while both are in contact, per m; levels
+    /// the mocap floor, which differs by up to 3 cm between steps in the CMU data (default: `20.0`).
+    pub double_support_level_weight: f64,
+    /// Time constant with which a swinging foot's standing offset turns with the root heading, s (default: `0.1`).
+    pub foot_heading_time_constant_s: f64,
     /// Weight of the hand positions relative to the shoulders, per m (default: `1.0`).
     pub hand_position_weight: f64,
     /// Weight of `q − q_previous_frame`, per rad (default: `0.1`).
@@ -51,6 +62,13 @@ pub struct KinematicConfig {
     pub max_iterations: usize,
     /// Iterations of the first frame, started from the default pose (default: `100`).
     pub first_frame_iterations: usize,
+    /// A segment off by more than this after the warm-started solve, with a joint of its chain at a limit (caught
+    /// on the wrong side of it), triggers re-solves of that chain from other seeds, degrees (default: `15`).
+    pub restart_threshold_deg: f64,
+    /// Iterations of each re-solve (default: `30`).
+    pub restart_iterations: usize,
+    /// Frames without re-solves after re-solves that found nothing better (default: `10`).
+    pub restart_cooldown_frames: usize,
     /// Stop when no joint moves more than this in a step, rad (default: `1e-5`).
     pub tolerance_rad: f64,
     /// Initial Levenberg–Marquardt damping (default: `1e-3`).
@@ -65,14 +83,21 @@ impl Default for KinematicConfig {
     fn default() -> Self {
         Self {
             segment_weight: 1.0,
-            foot_frame_weight: 1.0,
+            foot_sole_weight: 0.5,
+            foot_heading_weight: 1.0,
             torso_frame_weight: 0.5,
             foot_position_weight: 2.0,
+            contact_foot_position_weight: 8.0,
+            double_support_level_weight: 20.0,
+            foot_heading_time_constant_s: 0.1,
             hand_position_weight: 1.0,
             smoothness_weight: 0.1,
             default_pose_weight: 0.02,
             max_iterations: 8,
             first_frame_iterations: 100,
+            restart_threshold_deg: 15.0,
+            restart_iterations: 30,
+            restart_cooldown_frames: 10,
             tolerance_rad: 1e-5,
             lm_initial_damping: 1e-3,
             ground_half_window: 2,
@@ -93,14 +118,37 @@ impl KinematicRetargeter {
     }
 }
 
-/// Per-frame targets of the solver for human frame `k`.
-pub(crate) fn frame_targets(map: &RetargetMap, human: &HumanMotion, k: usize, scale: f64, prev_rot: &mut UnitQuaternion<f64>, out: &mut FrameTargets) {
+/// What [`frame_targets`] carries from one frame to the next.
+#[derive(Debug, Clone)]
+pub(crate) struct TargetState {
+    /// Root orientation of the last frame (used if a pelvis is degenerate).
+    pub root_rotation: UnitQuaternion<f64>,
+    /// Heading the standing offset of each foot turns with.
+    pub foot_headings: [UnitQuaternion<f64>; 2],
+}
+
+impl Default for TargetState {
+    fn default() -> Self {
+        Self { root_rotation: UnitQuaternion::identity(), foot_headings: [UnitQuaternion::identity(); 2] }
+    }
+}
+
+/// Per-frame targets of the solver for human frame `k` (frames must come in order).
+pub(crate) fn frame_targets(
+    map: &RetargetMap,
+    human: &HumanMotion,
+    k: usize,
+    cfg: &KinematicConfig,
+    contacts: [bool; 2],
+    state: &mut TargetState,
+    out: &mut FrameTargets,
+) {
     let frame = &human.frames()[k];
     let p = &frame.positions;
-    let rot = map.root_rotation(frame).unwrap_or(*prev_rot);
-    *prev_rot = rot;
+    let rot = map.root_rotation(frame).unwrap_or(state.root_rotation);
+    state.root_rotation = rot;
     let hips = p[map.pelvis[0]];
-    out.root = Isometry3::from_parts(Translation3::from(hips * scale), rot);
+    out.root = Isometry3::from_parts(Translation3::from(hips * map.scale), rot);
     out.segment_dirs.clear();
     for s in &map.segments {
         let d = p[s.human[1]] - p[s.human[0]];
@@ -112,9 +160,26 @@ pub(crate) fn frame_targets(map: &RetargetMap, human: &HumanMotion, k: usize, sc
         out.frame_axes.push([r * Vector3::x(), r * Vector3::z()]);
     }
     let yaw = heading(&rot);
+    // A foot's standing offset turns with the root's heading while the foot swings (smoothly, time constant
+    // `foot_heading_time_constant_s`) and stays put while it is planted, so a planted foot's target does not
+    // move when the pelvis twists.
+    let follow = if k == 0 { 1.0 } else { 1.0 - (-human.dt_s() / cfg.foot_heading_time_constant_s.max(1e-9)).exp() };
+    for (f, h) in state.foot_headings.iter_mut().enumerate() {
+        if !contacts[f] || k == 0 {
+            *h = h.slerp(&yaw, follow);
+        }
+    }
+    out.level_feet = contacts == [true, true];
     out.effector_rel.clear();
+    out.effector_weights.clear();
     for e in &map.effectors {
-        out.effector_rel.push((p[e.human] - p[e.human_anchor]) * e.scale + yaw * e.offset_heading);
+        let turn = e.foot.map_or(yaw, |f| state.foot_headings[f]);
+        out.effector_rel.push((p[e.human] - p[e.human_anchor]) * e.scale + turn * e.offset_heading);
+        out.effector_weights.push(match e.foot {
+            None => cfg.hand_position_weight,
+            Some(f) if contacts[f] => cfg.contact_foot_position_weight,
+            Some(_) => cfg.foot_position_weight,
+        });
     }
 }
 
@@ -136,22 +201,54 @@ impl Retargeter for KinematicRetargeter {
         let map = RetargetMap::new(robot, human)?;
         let contacts = detect_contacts(human, map.human_feet, &self.config.contact);
         let mut solver = IkSolver::new(robot, &map, &self.config);
-        let scale = robot.config.scale;
 
         let mut q = solver.default_q().to_vec();
         let mut q_prev = q.clone();
         let mut targets = FrameTargets::default();
-        let mut prev_rot = UnitQuaternion::identity();
+        let mut state = TargetState::default();
         let mut poses = PoseTrajectory {
             q_rad: Vec::with_capacity(n),
             root_world: Vec::with_capacity(n),
             contacts: contacts.clone(),
         };
         let mut feet_min_z = Vec::with_capacity(n);
-        for k in 0..n {
-            frame_targets(&map, human, k, scale, &mut prev_rot, &mut targets);
+        let (mut stuck, mut seed) = (Vec::new(), Vec::new());
+        let mut next_restart = 0;
+        let restart_rad = self.config.restart_threshold_deg.to_radians();
+        // Re-seeds: the default pose and the middle of the limits (for the stuck dofs only).
+        let seeds: [Vec<f64>; 2] = [
+            solver.default_q().to_vec(),
+            robot.model.joints.iter().map(|j| 0.5 * (j.lower_rad + j.upper_rad)).collect(),
+        ];
+        for (k, &contact) in contacts.iter().enumerate() {
+            frame_targets(&map, human, k, &self.config, contact, &mut state, &mut targets);
             let iterations = if k == 0 { self.config.first_frame_iterations } else { self.config.max_iterations };
-            solver.solve(&mut q, &q_prev, &targets, iterations);
+            let mut cost = solver.solve(&mut q, &q_prev, &targets, iterations);
+            if k >= next_restart {
+                solver.stuck_dofs(&q, &targets, restart_rad, &mut stuck);
+            } else {
+                stuck.clear();
+            }
+            if !stuck.is_empty() {
+                let mut improved = false;
+                for s in &seeds {
+                    seed.clone_from(&q);
+                    for &d in &stuck {
+                        seed[d] = s[d];
+                    }
+                    let c = solver.solve(&mut seed, &q_prev, &targets, self.config.restart_iterations);
+                    if c < cost {
+                        cost = c;
+                        q.clone_from(&seed);
+                        improved = true;
+                    }
+                }
+                if !improved {
+                    next_restart = k + 1 + self.config.restart_cooldown_frames;
+                }
+                // Leave the solver linearised at the kept `q` (its poses give the feet below).
+                solver.evaluate(&q, &q_prev, &targets);
+            }
             if !q.iter().all(|v| v.is_finite()) {
                 return Err(RetargetError::NotFinite { frame: k });
             }

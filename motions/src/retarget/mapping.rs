@@ -8,9 +8,11 @@
 //! | segment (direction) | unit vector between two joints | unit vector between the two configured points |
 //! | frame (orientation) | joint's world rotation `R_h` (identity = BVH rest) | link rotation, target `R_h · R_link_zero_pose` |
 //! | effector (position) | `s · (joint − anchor joint)` | point − anchor point (+ a standing-pose offset for feet) |
-//! | root orientation | pelvis frame: hips axis + `Hips→Spine` up axis, relative to its rest value | root link |
+//! | root orientation | pelvis frame: hips axis + `Hips→pelvis_up_joint` up axis, relative to its rest value | root link |
 
-use ictrl_robots::{CollisionShape, LinkMotion, Robot};
+use ictrl_robots::{CollisionShape, Geometry, LinkMotion, Robot};
+use std::sync::Arc;
+
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, UnitQuaternion, Vector3};
 
 use crate::human::{HumanFrame, HumanMotion};
@@ -39,10 +41,6 @@ pub const REQUIRED_POINTS: &[&str] = &[
 
 /// Frames whose forward axis (link x in the zero pose) is also a limb direction of the quality metric.
 pub const FOOT_FRAMES: [(&str, &str); 2] = [("left_foot", "LeftFoot"), ("right_foot", "RightFoot")];
-
-/// Joint that, with `Hips`, gives the pelvis up axis: the lower spine, so the waist joints of robots that
-/// have them (ATLAS, JVRC-1) take the upper spine's bend.
-pub const PELVIS_UP_JOINT: &str = "Spine";
 
 /// A point fixed in a robot link.
 #[derive(Debug, Clone)]
@@ -86,6 +84,8 @@ pub(crate) struct Effector {
     pub scale: f64,
     /// Added to the scaled human vector, in the root's heading frame (yaw only), metres.
     pub offset_heading: Vector3<f64>,
+    /// `Some(0 | 1)` for the left / right foot, `None` for a hand.
+    pub foot: Option<usize>,
     pub dofs: Vec<(usize, bool, bool)>,
 }
 
@@ -102,8 +102,17 @@ pub struct RetargetMap {
     pub(crate) pelvis_rest_inv: UnitQuaternion<f64>,
     /// Collision shapes of each foot (the foot link and the links below it), with their link.
     pub(crate) foot_shapes: [Vec<(usize, CollisionShape)>; 2],
+    /// The same shapes with meshes cut down to their extreme vertices in [`SUPPORT_DIRECTIONS`] directions, for
+    /// the solver (a lowest point within a few mm; the ground placement uses the full shapes).
+    pub(crate) foot_shapes_coarse: [Vec<(usize, CollisionShape)>; 2],
     /// Human toe and ankle joints `[toe, ankle]` of the left and right foot (contacts).
     pub(crate) human_feet: [[usize; 2]; 2],
+    /// Dofs that move the torso point (`Spine1`, else `Hips`): shared by both arms.
+    pub(crate) torso_dofs: Vec<usize>,
+    /// Dofs that move the left foot, the right foot, or both (ascending, with which).
+    pub(crate) feet_dofs: Vec<(usize, bool, bool)>,
+    /// The robot's human-to-robot scale (root positions).
+    pub(crate) scale: f64,
 }
 
 fn dof_chain(robot: &Robot, link: usize) -> Vec<usize> {
@@ -234,13 +243,16 @@ impl RetargetMap {
                 anchor: Some(ps),
                 scale: robot_len / human_len,
                 offset_heading: Vector3::zeros(),
+                foot: None,
                 dofs: union(&points[ph].dofs, &points[ps].dofs),
             });
         }
         let scale = robot.config.scale;
         let hips_h = human_joint("Hips")?;
         let root_rest = rest_poses[0].translation.vector;
-        for (foot, knee, hip) in [("LeftFoot", "LeftLeg", "LeftUpLeg"), ("RightFoot", "RightLeg", "RightUpLeg")] {
+        for (side, (foot, knee, hip)) in
+            [("LeftFoot", "LeftLeg", "LeftUpLeg"), ("RightFoot", "RightLeg", "RightUpLeg")].into_iter().enumerate()
+        {
             let pf = req(foot)?;
             let leg = bone(knee)? + bone(foot)?;
             let standing_h = rest_h[human_joint(hip)?] - rest_h[hips_h] - Vector3::new(0.0, 0.0, leg);
@@ -252,11 +264,12 @@ impl RetargetMap {
                 anchor: None,
                 scale,
                 offset_heading: robot_rel - standing_h * scale,
+                foot: Some(side),
                 dofs: union(&points[pf].dofs, &[]),
             });
         }
 
-        let pelvis = [hips_h, human_joint("LeftUpLeg")?, human_joint("RightUpLeg")?, human_joint(PELVIS_UP_JOINT)?];
+        let pelvis = [hips_h, human_joint("LeftUpLeg")?, human_joint("RightUpLeg")?, human_joint(&cfg.pelvis_up_joint)?];
         let pelvis_rest_inv = pelvis_frame(&rest_h, pelvis)
             .ok_or_else(|| bad("the human rest pose has a degenerate pelvis".into()))?
             .inverse();
@@ -284,7 +297,34 @@ impl RetargetMap {
             [human_joint("LeftToeBase")?, human_joint("LeftFoot")?],
             [human_joint("RightToeBase")?, human_joint("RightFoot")?],
         ];
-        Ok(Self { points, segments, frames, effectors, pelvis, pelvis_rest_inv, foot_shapes, human_feet })
+        let torso_dofs = point("Spine1").or(point("Hips")).map(|p| points[p].dofs.clone()).unwrap_or_default();
+        let foot_shapes_coarse = foot_shapes.each_ref().map(|shapes| {
+            shapes
+                .iter()
+                .map(|(l, c)| {
+                    let geometry = match &c.geometry {
+                        Geometry::Points(points) => Geometry::Points(Arc::new(extreme_points(points))),
+                        other => other.clone(),
+                    };
+                    (*l, CollisionShape { origin: c.origin, geometry })
+                })
+                .collect::<Vec<_>>()
+        });
+        let feet_dofs = union(&dof_chain(robot, robot.left_foot_link), &dof_chain(robot, robot.right_foot_link));
+        Ok(Self {
+            points,
+            segments,
+            frames,
+            effectors,
+            pelvis,
+            pelvis_rest_inv,
+            foot_shapes,
+            foot_shapes_coarse,
+            human_feet,
+            torso_dofs,
+            feet_dofs,
+            scale,
+        })
     }
 
     /// World orientation of the robot root for a human frame: the human pelvis frame relative to its rest
@@ -309,6 +349,17 @@ impl RetargetMap {
         })
     }
 
+    /// Lowest collision point of each foot, `[left, right]`, world, for link poses `poses`.
+    /// (From the coarse shapes: within a few mm of the exact lowest point.)
+    pub(crate) fn feet_lowest_points(&self, poses: &[Isometry3<f64>]) -> [Vector3<f64>; 2] {
+        self.foot_shapes_coarse.each_ref().map(|shapes| {
+            shapes
+                .iter()
+                .map(|(l, c)| lowest_point(&c.geometry, &(poses[*l] * c.origin)))
+                .fold(Vector3::repeat(f64::INFINITY), |a, b| if b.z < a.z { b } else { a })
+        })
+    }
+
     /// World position of robot point `i` for link poses `poses`.
     pub(crate) fn point_world(&self, i: usize, poses: &[Isometry3<f64>]) -> Vector3<f64> {
         let p = &self.points[i];
@@ -316,8 +367,92 @@ impl RetargetMap {
     }
 }
 
+/// Number of directions [`extreme_points`] keeps the extreme vertex of.
+pub(crate) const SUPPORT_DIRECTIONS: usize = 128;
+
+/// The vertices of `points` that are farthest along one of [`SUPPORT_DIRECTIONS`] directions spread evenly over
+/// the sphere (a Fibonacci lattice), without duplicates, in first-found order: hull vertices that give the lowest
+/// point of a mesh in any orientation to within the lattice's angular spacing (~18°).
+fn extreme_points(points: &[Point3<f64>]) -> Vec<Point3<f64>> {
+    if points.len() <= SUPPORT_DIRECTIONS {
+        return points.to_vec();
+    }
+    let golden = std::f64::consts::PI * (3.0 - 5.0_f64.sqrt());
+    let mut keep: Vec<usize> = Vec::with_capacity(SUPPORT_DIRECTIONS);
+    for i in 0..SUPPORT_DIRECTIONS {
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / SUPPORT_DIRECTIONS as f64;
+        let r = (1.0 - z * z).sqrt();
+        let dir = Vector3::new(r * (golden * i as f64).cos(), r * (golden * i as f64).sin(), z);
+        let best = points
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |(bi, bv), (k, p)| {
+                let v = p.coords.dot(&dir);
+                if v > bv { (k, v) } else { (bi, bv) }
+            })
+            .0;
+        if !keep.contains(&best) {
+            keep.push(best);
+        }
+    }
+    keep.into_iter().map(|k| points[k]).collect()
+}
+
+/// The lowest point (world) of `geometry` with its frame at `pose`; its z equals [`Geometry::min_z`].
+pub(crate) fn lowest_point(geometry: &Geometry, pose: &Isometry3<f64>) -> Vector3<f64> {
+    let r = pose.rotation.to_rotation_matrix();
+    let z_row = r.matrix().row(2).transpose(); // world z of each shape-frame axis
+    let down = |v: f64| if v > 0.0 { -1.0 } else { 1.0 };
+    let local = match geometry {
+        Geometry::Box { half_extents: h } => Point3::new(down(z_row.x) * h.x, down(z_row.y) * h.y, down(z_row.z) * h.z),
+        Geometry::Sphere { radius } => return pose.translation.vector - Vector3::z() * *radius,
+        Geometry::Capsule { radius, half_length } => {
+            let end = pose * Point3::new(0.0, 0.0, down(z_row.z) * half_length);
+            return end.coords - Vector3::z() * *radius;
+        }
+        Geometry::Cylinder { radius, half_length } => {
+            let radial = Vector3::new(z_row.x, z_row.y, 0.0).try_normalize(1e-12).unwrap_or_else(Vector3::zeros);
+            Point3::new(-radial.x * radius, -radial.y * radius, down(z_row.z) * half_length)
+        }
+        Geometry::Points(points) => {
+            return points
+                .iter()
+                .map(|p| (pose * p).coords)
+                .fold(Vector3::repeat(f64::INFINITY), |a, b| if b.z < a.z { b } else { a });
+        }
+    };
+    (pose * local).coords
+}
+
 /// Rotation about world z that carries the x axis to `r`'s x axis projected on the ground (the heading).
 pub(crate) fn heading(r: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     let x = r * Vector3::x();
     UnitQuaternion::from_axis_angle(&Vector3::z_axis(), x.y.atan2(x.x))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lowest_point_agrees_with_min_z() {
+        let poses = [
+            Isometry3::identity(),
+            Isometry3::new(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.3, -0.5, 0.2)),
+            Isometry3::new(Vector3::new(0.0, 0.0, 1.0), Vector3::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0)),
+        ];
+        let shapes = [
+            Geometry::Box { half_extents: Vector3::new(0.1, 0.05, 0.02) },
+            Geometry::Sphere { radius: 0.04 },
+            Geometry::Cylinder { radius: 0.03, half_length: 0.1 },
+            Geometry::Capsule { radius: 0.03, half_length: 0.1 },
+            Geometry::Points(Arc::new(vec![Point3::new(0.0, 0.0, 0.0), Point3::new(0.1, 0.2, -0.3), Point3::new(-0.2, 0.1, 0.05)])),
+        ];
+        for pose in &poses {
+            for shape in &shapes {
+                let p = lowest_point(shape, pose);
+                assert!((p.z - shape.min_z(pose)).abs() < 1e-9, "{shape:?} at {pose:?}: {} vs {}", p.z, shape.min_z(pose));
+            }
+        }
+    }
 }

@@ -37,11 +37,13 @@ use ictrl_robots::Robot;
 
 use crate::human::HumanMotion;
 
-pub use cache::{CACHE_ENV, CacheOutcome, Cached, cache_path, default_cache_dir, load_or_retarget, load_or_retarget_traced};
+pub use cache::{
+    CACHE_ENV, CacheOutcome, Cached, cache_dir_from, cache_path, default_cache_dir, load_or_retarget, load_or_retarget_traced,
+};
 pub use contact::ContactThresholds;
 pub use error::{Result, RetargetError};
 pub use kinematic::{KinematicConfig, KinematicRetargeter};
-pub use mapping::{FOOT_FRAMES, PELVIS_UP_JOINT, REQUIRED_POINTS, RetargetMap, SEGMENTS};
+pub use mapping::{FOOT_FRAMES, REQUIRED_POINTS, RetargetMap, SEGMENTS};
 pub use quality::{LimbError, RetargetReport, evaluate};
 pub use reference::{PoseTrajectory, ReferenceFrame, ReferenceMotion};
 pub use retargeter::Retargeter;

@@ -89,7 +89,9 @@ pub fn evaluate(robot: &Robot, human: &HumanMotion, reference: &ReferenceMotion,
     let (mut slide, mut human_slide, mut phases) = (0.0, 0.0, 0usize);
     let scale = robot.config.scale;
     let mut poses = Vec::new();
-    let mut prev_feet: Option<([Vector3<f64>; 2], [Vector3<f64>; 2], [bool; 2])> = None;
+    // Robot feet, scaled human ankles and contacts of the previous frame.
+    type Feet = ([Vector3<f64>; 2], [Vector3<f64>; 2], [bool; 2]);
+    let mut prev_feet: Option<Feet> = None;
     let angle = |a: Vector3<f64>, b: Vector3<f64>| {
         let (a, b) = (a.normalize(), b.normalize());
         a.cross(&b).norm().atan2(a.dot(&b)).to_degrees()
@@ -117,9 +119,9 @@ pub fn evaluate(robot: &Robot, human: &HumanMotion, reference: &ReferenceMotion,
         }
         let low = map.feet_min_z(&poses);
         max_pen = max_pen.max(-low[0].min(low[1]));
-        for f in 0..2 {
-            if frame.contacts[f] {
-                contact_height += low[f];
+        for (contact, z) in frame.contacts.iter().zip(low) {
+            if *contact {
+                contact_height += z;
                 contact_count += 1;
             }
         }

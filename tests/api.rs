@@ -1,0 +1,168 @@
+//! The HTTP/WebSocket API of the real server (docs/API.md), driven as the browser does.
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::Server;
+use serde_json::{Value, json};
+use tungstenite::Message;
+
+#[test]
+fn robots_motions_and_files() {
+    let s = Server::start(&[]);
+    let (code, robots) = s.get("/api/robots");
+    assert_eq!(code, 200);
+    let names: Vec<&str> = robots.as_array().expect("list").iter().filter_map(|r| r["name"].as_str()).collect();
+    assert_eq!(names, ["bruce", "h1", "g1", "atlas", "jvrc1"]);
+    let (code, g1) = s.get("/api/robots/g1");
+    assert_eq!(code, 200);
+    assert_eq!(g1["dof"], 21);
+    assert_eq!(g1["joints"].as_array().map(Vec::len), Some(21));
+    let urdf_url = g1["urdf_url"].as_str().expect("urdf url").to_string();
+    let (code, urdf) = s.get_bytes(&urdf_url);
+    assert_eq!(code, 200);
+    assert!(String::from_utf8_lossy(&urdf).contains("<robot"));
+    let (code, mesh) = s.get_bytes("/api/robots/g1/files/meshes/pelvis.STL");
+    assert_eq!(code, 200);
+    assert!(mesh.len() > 1000);
+
+    let (code, walks) = s.get("/api/motions?search=slow%20walk");
+    assert_eq!(code, 200);
+    assert_eq!(walks[0]["category"], "walk");
+    let (code, dance) = s.get("/api/motions?category=dance");
+    assert_eq!(code, 200);
+    assert!(dance.as_array().expect("list").iter().all(|m| m["category"] == "dance"));
+    let (code, clip) = s.get("/api/motions/cmu_07_01");
+    assert_eq!(code, 200);
+    assert_eq!(clip["id"], "cmu_07_01");
+    let (code, human) = s.get("/api/motions/cmu_07_01/human?fps=10");
+    assert_eq!(code, 200);
+    assert_eq!(human["joints"].as_array().map(Vec::len), Some(31));
+    assert!(human["frames"].as_array().map_or(0, Vec::len) > 10);
+    let (code, spec) = s.get("/api/openapi.json");
+    assert_eq!(code, 200);
+    assert!(spec["paths"]["/api/rollouts"].is_object(), "OpenAPI lists the rollout endpoint");
+}
+
+#[test]
+fn bad_inputs_get_documented_errors_and_the_server_keeps_serving() {
+    let s = Server::start(&[]);
+    for (path, want) in [
+        ("/api/robots/r2d2", 404),
+        ("/api/motions/no_such_clip", 404),
+        ("/api/motions?category=flying", 400),
+        ("/api/robots/g1/files/..%2F..%2F..%2Fetc%2Fpasswd", 400),
+        ("/api/robots/g1/files/meshes/none.STL", 404),
+        ("/api/motions/cmu_07_01/human?fps=0", 400),
+        ("/api/rollouts/r999", 404),
+        ("/api/nothing", 404),
+    ] {
+        let (code, body) = s.get(path);
+        assert_eq!(code, want, "{path}: {body}");
+        assert!(body["error"].is_string() && body["detail"].is_string(), "{path}: {body}");
+    }
+    let base = json!({"robot": "bruce", "motion": "cmu_07_01"});
+    for (patch, want) in [
+        (json!({"delta": {"legs_deg": -5.0, "torso_deg": 30.0, "arms_deg": 10.0}}), 400),
+        (json!({"delta": {"legs_deg": 500.0, "torso_deg": 30.0, "arms_deg": 10.0}}), 400),
+        (json!({"noise_deg": -1.0}), 400),
+        (json!({"speed": 1e9}), 400),
+        (json!({"robot": "r2d2"}), 404),
+        (json!({"motion": "nope"}), 404),
+        (json!({"policy": "no_such_checkpoint"}), 404),
+        (json!({"policy": "../../etc"}), 400),
+        (json!({"unknown_field": 1}), 400),
+    ] {
+        let mut body = base.clone();
+        for (k, v) in patch.as_object().expect("object") {
+            body[k] = v.clone();
+        }
+        let (code, reply) = s.post("/api/rollouts", &body);
+        assert_eq!(code, want, "{body}: {reply}");
+        assert!(reply["detail"].is_string(), "{reply}");
+    }
+    let (code, reply) = s.post_raw("/api/rollouts", "{\"robot\": \"bruce\",");
+    assert_eq!(code, 400, "{reply}");
+    let big = format!("{{\"robot\": \"{}\"}}", "x".repeat(100_000));
+    let (code, _) = s.post_raw("/api/rollouts", &big);
+    assert_eq!(code, 413);
+    let (code, _) = s.get("/api/robots");
+    assert_eq!(code, 200, "still serving");
+}
+
+fn next_json(ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>) -> Value {
+    loop {
+        match ws.read().expect("websocket read") {
+            Message::Text(t) => return serde_json::from_str(&t).expect("json message"),
+            Message::Close(_) => panic!("socket closed"),
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn rollout_streams_frames_takes_live_delta_and_records() {
+    let s = Server::start(&[]);
+    let (code, created) = s.post(
+        "/api/rollouts",
+        &json!({"robot": "bruce", "motion": "cmu_07_01", "policy": "zero", "speed": 4.0, "record": true,
+                "delta": {"legs_deg": 30.0, "torso_deg": 30.0, "arms_deg": 10.0}}),
+    );
+    assert_eq!(code, 201, "{created}");
+    let id = created["id"].as_str().expect("id").to_string();
+    let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{id}/ws"))).expect("connect");
+    let first = next_json(&mut ws);
+    assert_eq!(first["type"], "frame", "{first}");
+    assert_eq!(first["exe"]["q"].as_array().map(Vec::len), Some(16));
+    assert_eq!(first["ref"]["root_quat_wxyz"].as_array().map(Vec::len), Some(4));
+    for key in ["reward_terms", "errors", "q_des_minus_q_ref"] {
+        assert!(!first[key].is_null(), "frame has {key}");
+    }
+    // A bad control message gets an error reply; the stream goes on.
+    ws.send(Message::Text("{\"type\": \"fly\"}".into())).expect("send");
+    // Tighten δ live: later residuals respect the new bound.
+    ws.send(Message::Text(json!({"type": "set_delta", "legs_deg": 2.0, "torso_deg": 2.0, "arms_deg": 1.0}).to_string().into()))
+        .expect("send");
+    let mut saw_error = false;
+    let mut checked = 0;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let end = loop {
+        assert!(Instant::now() < deadline, "rollout did not end");
+        let m = next_json(&mut ws);
+        match m["type"].as_str() {
+            Some("error") => saw_error = true,
+            Some("frame") if m["delta"]["legs_deg"] == 2.0 => {
+                let bound = 2.0f64.to_radians() + 1e-9;
+                for a in m["q_des_minus_q_ref"].as_array().expect("residual") {
+                    assert!(a.as_f64().expect("number").abs() <= bound, "residual {a} beyond δ = 2°");
+                }
+                checked += 1;
+            }
+            Some("end") => break m,
+            _ => {}
+        }
+    };
+    assert!(saw_error, "bad control message was answered with an error");
+    assert!(checked > 0, "saw frames after the δ change");
+    for key in ["fell", "success", "style_dist_m", "root_pos_dist_m", "root_rot_dist_deg"] {
+        assert!(!end["metrics"][key].is_null(), "end metrics have {key}: {end}");
+    }
+    // The recording is a rerun file with both robots' entities.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let rrd = loop {
+        let (code, bytes) = s.get_bytes(&format!("/api/rollouts/{id}/recording.rrd"));
+        if code == 200 {
+            break bytes;
+        }
+        assert_eq!(code, 409, "recording not ready yet");
+        assert!(Instant::now() < deadline, "recording never became ready");
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    assert!(rrd.starts_with(b"RRF2"), "rerun file magic");
+    let (code, status) = s.get(&format!("/api/rollouts/{id}"));
+    assert_eq!(code, 200);
+    assert_eq!(status["status"]["state"], "done");
+    assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
+    assert_eq!(s.get(&format!("/api/rollouts/{id}")).0, 404);
+}
