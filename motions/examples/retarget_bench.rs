@@ -17,8 +17,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let library = MotionLibrary::load(&data.motions_dir())?;
     let verbose = std::env::var_os("VERBOSE").is_some();
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let robots: Vec<String> =
-        if args.is_empty() { robot_names().iter().map(|s| s.to_string()).collect() } else { args };
+    let robots: Vec<String> = if args.is_empty() {
+        robot_names().iter().map(|s| s.to_string()).collect()
+    } else {
+        args
+    };
     let clips: Vec<_> = library
         .list()
         .iter()
@@ -35,17 +38,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for name in &robots {
         let robot = Robot::load(&data, name)?;
-        let (mut frames, mut seconds, mut err_sum, mut err_max, mut worst) = (0usize, 0.0, 0.0, 0.0_f64, (0.0, String::new()));
-        let (mut violations, mut pen, mut height_sum, mut slide, mut human_slide, mut phases) = (0, 0.0_f64, 0.0, 0.0, 0.0, 0);
+        let (mut frames, mut seconds, mut err_sum, mut err_max, mut worst) =
+            (0usize, 0.0, 0.0, 0.0_f64, (0.0, String::new()));
+        let (mut violations, mut pen, mut height_sum, mut slide, mut human_slide, mut phases) =
+            (0, 0.0_f64, 0.0, 0.0, 0.0, 0);
         for (id, human) in &clips {
             let (_, r) = retarget_with_report(&retargeter, &robot, human, id)?;
             if verbose {
-                let limbs: Vec<String> = r.limbs.iter().map(|(k, v)| format!("{k} {:.1}", v.mean_deg)).collect();
+                let limbs: Vec<String> = r
+                    .limbs
+                    .iter()
+                    .map(|(k, v)| format!("{k} {:.1}", v.mean_deg))
+                    .collect();
                 println!(
                     "  {name} {id}: {} frames, limb {:.2}/{:.1}°, pen {:.2} mm, contact h {:.1} mm, slide {:.1} mm/contact (human {:.1}), {:.0} fps; {}",
-                    r.num_frames, r.limb_error_mean_deg, r.limb_error_max_deg, r.max_foot_penetration_m * 1e3,
-                    r.contact_foot_height_mean_m * 1e3, r.foot_slide_per_contact_m * 1e3,
-                    r.human_foot_slide_total_m * 1e3 / r.contact_phases.max(1) as f64, r.frames_per_s, limbs.join(", ")
+                    r.num_frames,
+                    r.limb_error_mean_deg,
+                    r.limb_error_max_deg,
+                    r.max_foot_penetration_m * 1e3,
+                    r.contact_foot_height_mean_m * 1e3,
+                    r.foot_slide_per_contact_m * 1e3,
+                    r.human_foot_slide_total_m * 1e3 / r.contact_phases.max(1) as f64,
+                    r.frames_per_s,
+                    limbs.join(", ")
                 );
             }
             frames += r.num_frames;

@@ -3,7 +3,9 @@
 
 mod common;
 
-use ictrl_motions::retarget::{KinematicRetargeter, ReferenceMotion, Retargeter, retarget_with_report};
+use ictrl_motions::retarget::{
+    KinematicRetargeter, ReferenceMotion, Retargeter, retarget_with_report,
+};
 use ictrl_motions::{HumanMotion, MotionLibrary};
 use ictrl_robots::{DataDir, Robot, robot_names};
 use nalgebra::Vector3;
@@ -11,11 +13,18 @@ use std::time::Instant;
 
 fn robots() -> Vec<Robot> {
     let data = DataDir::resolve(None).expect("data directory");
-    robot_names().iter().map(|name| Robot::load(&data, name).expect("robot")).collect()
+    robot_names()
+        .iter()
+        .map(|name| Robot::load(&data, name).expect("robot"))
+        .collect()
 }
 
 fn clips(library: &MotionLibrary) -> Vec<(String, HumanMotion)> {
-    library.list().iter().map(|e| (e.id.clone(), library.load_clip(&e.id).expect("clip"))).collect()
+    library
+        .list()
+        .iter()
+        .map(|e| (e.id.clone(), library.load_clip(&e.id).expect("clip")))
+        .collect()
 }
 
 /// Upper bounds of the mean limb-direction error over all 39 clips, per robot, degrees.
@@ -24,8 +33,13 @@ fn clips(library: &MotionLibrary) -> Vec<(String, HumanMotion)> {
 /// JVRC-1 2.49°. The bound is about 15 % above each; what remains is kinematic: BRUCE has 2-DoF shoulders and
 /// ankles without roll, H1 ankles without roll; G1 and H1 cannot bend the torso forward (only waist yaw) and
 /// no robot turns its feet out from the knee's plane as people do. A larger error means a regression.
-const MEAN_LIMB_ERROR_BOUND_DEG: &[(&str, f64)] =
-    &[("bruce", 7.2), ("h1", 4.0), ("g1", 4.2), ("atlas", 4.6), ("jvrc1", 2.9)];
+const MEAN_LIMB_ERROR_BOUND_DEG: &[(&str, f64)] = &[
+    ("bruce", 7.2),
+    ("h1", 4.0),
+    ("g1", 4.2),
+    ("atlas", 4.6),
+    ("jvrc1", 2.9),
+];
 
 #[test]
 fn every_clip_on_every_robot_within_limits_on_the_ground() {
@@ -37,28 +51,57 @@ fn every_clip_on_every_robot_within_limits_on_the_ground() {
     for robot in robots() {
         let (mut frames, mut error_sum, mut contact_height_sum) = (0usize, 0.0, 0.0);
         for (id, human) in &clips {
-            let (reference, report) = retarget_with_report(&retargeter, &robot, human, id).expect("retarget");
+            let (reference, report) =
+                retarget_with_report(&retargeter, &robot, human, id).expect("retarget");
             assert_eq!(reference.num_frames(), human.num_frames());
             assert_eq!(report.joint_limit_violations, 0, "{} {id}", robot.name());
             for (k, frame) in reference.frames.iter().enumerate() {
                 for (j, q) in robot.model.joints.iter().zip(&frame.q_ref_rad) {
-                    assert!((j.lower_rad..=j.upper_rad).contains(q), "{} {id} frame {k}: {} = {q}", robot.name(), j.name);
+                    assert!(
+                        (j.lower_rad..=j.upper_rad).contains(q),
+                        "{} {id} frame {k}: {} = {q}",
+                        robot.name(),
+                        j.name
+                    );
                 }
             }
-            assert!(report.max_foot_penetration_m <= 1e-3, "{} {id}: {:?}", robot.name(), report.max_foot_penetration_m);
+            assert!(
+                report.max_foot_penetration_m <= 1e-3,
+                "{} {id}: {:?}",
+                robot.name(),
+                report.max_foot_penetration_m
+            );
             frames += report.num_frames;
             error_sum += report.limb_error_mean_deg * report.num_frames as f64;
             contact_height_sum += report.contact_foot_height_mean_m * report.num_frames as f64;
         }
         let mean = error_sum / frames as f64;
-        let bound = MEAN_LIMB_ERROR_BOUND_DEG.iter().find(|(n, _)| *n == robot.name()).map(|b| b.1).expect("bound");
-        println!("{}: mean limb error {mean:.2}° (bound {bound}°) over {frames} frames", robot.name());
-        assert!(mean < bound, "{}: mean limb error {mean:.2}° ≥ {bound}°", robot.name());
+        let bound = MEAN_LIMB_ERROR_BOUND_DEG
+            .iter()
+            .find(|(n, _)| *n == robot.name())
+            .map(|b| b.1)
+            .expect("bound");
+        println!(
+            "{}: mean limb error {mean:.2}° (bound {bound}°) over {frames} frames",
+            robot.name()
+        );
+        assert!(
+            mean < bound,
+            "{}: mean limb error {mean:.2}° ≥ {bound}°",
+            robot.name()
+        );
         // Feet flagged in contact are on the ground, not floating (measured 3.7–8.4 mm).
         let height = contact_height_sum / frames as f64;
-        assert!(height < 0.015, "{}: contact feet float {height} m on average", robot.name());
+        assert!(
+            height < 0.015,
+            "{}: contact feet float {height} m on average",
+            robot.name()
+        );
     }
-    println!("all clips × all robots: {:.1} s", start.elapsed().as_secs_f64());
+    println!(
+        "all clips × all robots: {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
 }
 
 #[test]
@@ -70,11 +113,23 @@ fn references_are_bit_identical_on_repeat() {
         let a = retargeter.retarget(&robot, &human).expect("first");
         let b = retargeter.retarget(&robot, &human).expect("second");
         let bits = |r: &ReferenceMotion| -> Vec<u64> {
-            r.frames.iter().flat_map(|f| f.q_ref_rad.iter().chain(&f.root_pos_world_m).chain(&f.root_quat_wxyz)).map(|v| v.to_bits()).collect()
+            r.frames
+                .iter()
+                .flat_map(|f| {
+                    f.q_ref_rad
+                        .iter()
+                        .chain(&f.root_pos_world_m)
+                        .chain(&f.root_quat_wxyz)
+                })
+                .map(|v| v.to_bits())
+                .collect()
         };
         assert_eq!(bits(&a), bits(&b), "{}", robot.name());
         assert_eq!(a, b, "{}", robot.name());
-        assert_eq!(serde_json::to_string(&a).expect("json"), serde_json::to_string(&b).expect("json"));
+        assert_eq!(
+            serde_json::to_string(&a).expect("json"),
+            serde_json::to_string(&b).expect("json")
+        );
     }
 }
 
@@ -91,24 +146,51 @@ fn walking_moves_the_root_forward_at_human_speed_times_scale() {
         let path: f64 = reference
             .frames
             .windows(2)
-            .map(|w| (Vector3::from(w[1].root_pos_world_m) - Vector3::from(w[0].root_pos_world_m)).xy().norm())
+            .map(|w| {
+                (Vector3::from(w[1].root_pos_world_m) - Vector3::from(w[0].root_pos_world_m))
+                    .xy()
+                    .norm()
+            })
             .sum();
         let speed = path / reference.duration_s();
         // The manifest's mean root speed of this clip is 1.32 m/s: a normal walk.
         assert!((0.9..1.7).contains(&stats.mean_root_speed_mps));
         let expected = stats.mean_root_speed_mps * scale;
-        assert!((speed - expected).abs() < 0.05 * expected, "{}: {speed} m/s, expected {expected}", robot.name());
+        assert!(
+            (speed - expected).abs() < 0.05 * expected,
+            "{}: {speed} m/s, expected {expected}",
+            robot.name()
+        );
         // Forward in the robot's own frame: the robot walks where it faces.
-        let forward: f64 =
-            reference.frames.iter().map(|f| f.root_linvel_root_m_s[0]).sum::<f64>() / reference.num_frames() as f64;
-        assert!(forward > 0.8 * expected, "{}: forward speed {forward} m/s", robot.name());
+        let forward: f64 = reference
+            .frames
+            .iter()
+            .map(|f| f.root_linvel_root_m_s[0])
+            .sum::<f64>()
+            / reference.num_frames() as f64;
+        assert!(
+            forward > 0.8 * expected,
+            "{}: forward speed {forward} m/s",
+            robot.name()
+        );
         // Both feet step: alternating contact phases.
         for foot in 0..2 {
-            let phases = reference.frames.windows(2).filter(|w| w[1].contacts[foot] && !w[0].contacts[foot]).count();
+            let phases = reference
+                .frames
+                .windows(2)
+                .filter(|w| w[1].contacts[foot] && !w[0].contacts[foot])
+                .count();
             assert!(phases >= 1, "{}: foot {foot} never lands", robot.name());
         }
-        let contact = reference.frames.iter().filter(|f| f.contacts.iter().any(|c| *c)).count();
-        assert!(contact as f64 > 0.9 * reference.num_frames() as f64, "walking has a foot down almost always");
+        let contact = reference
+            .frames
+            .iter()
+            .filter(|f| f.contacts.iter().any(|c| *c))
+            .count();
+        assert!(
+            contact as f64 > 0.9 * reference.num_frames() as f64,
+            "walking has a foot down almost always"
+        );
     }
 }
 
@@ -118,7 +200,9 @@ fn reference_is_consistent_with_itself_and_round_trips_through_json() {
     let human = library.load_clip("cmu_02_04").expect("jump clip");
     let data = DataDir::resolve(None).expect("data");
     let robot = Robot::load(&data, "g1").expect("g1");
-    let (reference, report) = retarget_with_report(&KinematicRetargeter::default(), &robot, &human, "cmu_02_04").expect("retarget");
+    let (reference, report) =
+        retarget_with_report(&KinematicRetargeter::default(), &robot, &human, "cmu_02_04")
+            .expect("retarget");
     assert_eq!(reference.motion_id, "cmu_02_04");
     assert_eq!(report.motion_id, "cmu_02_04");
     assert_eq!(reference.robot, "g1");
@@ -140,7 +224,9 @@ fn reference_is_consistent_with_itself_and_round_trips_through_json() {
             let fd = (reference.frames[b].q_ref_rad[j] - reference.frames[a].q_ref_rad[j]) / span;
             assert!((f.qd_ref_rad_s[j] - fd).abs() < 1e-9);
         }
-        let fd = (Vector3::from(reference.frames[b].root_pos_world_m) - Vector3::from(reference.frames[a].root_pos_world_m)) / span;
+        let fd = (Vector3::from(reference.frames[b].root_pos_world_m)
+            - Vector3::from(reference.frames[a].root_pos_world_m))
+            / span;
         assert!((f.root_linvel_world() - fd).norm() < 1e-9);
         let r = f.root_rotation_world();
         assert!((f.root_quat_wxyz.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-12);
@@ -149,17 +235,43 @@ fn reference_is_consistent_with_itself_and_round_trips_through_json() {
         if k > 0 {
             // Sign-continuous quaternions.
             let prev = &reference.frames[k - 1].root_quat_wxyz;
-            assert!(prev.iter().zip(&f.root_quat_wxyz).map(|(x, y)| x * y).sum::<f64>() > 0.0);
+            assert!(
+                prev.iter()
+                    .zip(&f.root_quat_wxyz)
+                    .map(|(x, y)| x * y)
+                    .sum::<f64>()
+                    > 0.0
+            );
         }
-        robot.model.forward_kinematics_into(&f.root_pose_world(), &f.q_ref_rad, &mut poses);
+        robot
+            .model
+            .forward_kinematics_into(&f.root_pose_world(), &f.q_ref_rad, &mut poses);
         assert!((poses[robot.torso_link].translation.vector.z - f.torso_height_m).abs() < 1e-12);
-        assert!((poses[robot.left_foot_link].translation.vector - f.feet_pos_world()[0]).norm() < 1e-12);
-        assert!((poses[robot.right_foot_link].translation.vector - f.feet_pos_world()[1]).norm() < 1e-12);
+        assert!(
+            (poses[robot.left_foot_link].translation.vector - f.feet_pos_world()[0]).norm() < 1e-12
+        );
+        assert!(
+            (poses[robot.right_foot_link].translation.vector - f.feet_pos_world()[1]).norm()
+                < 1e-12
+        );
     }
     // This clip has two-footed hops: there are frames with both feet off the ground, and the root climbs.
-    assert!(reference.frames.iter().any(|f| f.contacts == [false, false]));
-    let heights: Vec<f64> = reference.frames.iter().map(|f| f.root_pos_world_m[2]).collect();
-    let (lo, hi) = heights.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), z| (l.min(*z), h.max(*z)));
+    assert!(
+        reference
+            .frames
+            .iter()
+            .any(|f| f.contacts == [false, false])
+    );
+    let heights: Vec<f64> = reference
+        .frames
+        .iter()
+        .map(|f| f.root_pos_world_m[2])
+        .collect();
+    let (lo, hi) = heights
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), z| {
+            (l.min(*z), h.max(*z))
+        });
     assert!(hi - lo > 0.2 * robot.config.scale, "hop height {}", hi - lo);
 
     let json = serde_json::to_string(&reference).expect("serialise");
@@ -173,7 +285,10 @@ fn reference_is_consistent_with_itself_and_round_trips_through_json() {
         assert_eq!(x.contacts, y.contacts);
     }
     let other = Robot::load(&data, "h1").expect("h1");
-    assert!(reference.check(&other).is_err(), "a G1 reference does not fit H1");
+    assert!(
+        reference.check(&other).is_err(),
+        "a G1 reference does not fit H1"
+    );
 }
 
 #[test]
@@ -182,10 +297,21 @@ fn one_walking_clip_per_robot_report_figures() {
     let human = library.load_clip("cmu_08_01").expect("walking clip");
     let retargeter = KinematicRetargeter::default();
     for robot in robots() {
-        let (_, report) = retarget_with_report(&retargeter, &robot, &human, "cmu_08_01").expect("retarget");
+        let (_, report) =
+            retarget_with_report(&retargeter, &robot, &human, "cmu_08_01").expect("retarget");
         assert_eq!(report.joint_limit_violations, 0);
-        assert!(report.limb_error_mean_deg < 8.0, "{}: {}", robot.name(), report.limb_error_mean_deg);
-        assert!(report.contact_phases >= 4, "{}: {} contact phases", robot.name(), report.contact_phases);
+        assert!(
+            report.limb_error_mean_deg < 8.0,
+            "{}: {}",
+            robot.name(),
+            report.limb_error_mean_deg
+        );
+        assert!(
+            report.contact_phases >= 4,
+            "{}: {} contact phases",
+            robot.name(),
+            report.contact_phases
+        );
         // Planted feet stay planted: the robot's feet travel no more than the human's ankles (× scale) do while
         // in contact (the ankle rises and rolls forward over the toes before a foot leaves the ground), plus 25 %.
         assert!(
@@ -196,8 +322,19 @@ fn one_walking_clip_per_robot_report_figures() {
             report.human_foot_slide_total_m
         );
         assert!(report.frames_per_s > 0.0);
-        for name in ["left_thigh", "left_shin", "left_upper_arm", "left_forearm", "left_foot", "torso"] {
-            assert!(report.limbs.contains_key(name), "{}: no {name} in the report", robot.name());
+        for name in [
+            "left_thigh",
+            "left_shin",
+            "left_upper_arm",
+            "left_forearm",
+            "left_foot",
+            "torso",
+        ] {
+            assert!(
+                report.limbs.contains_key(name),
+                "{}: no {name} in the report",
+                robot.name()
+            );
         }
     }
 }

@@ -5,7 +5,8 @@ mod common;
 
 use ictrl_motions::MotionLibrary;
 use ictrl_motions::retarget::{
-    CacheOutcome, KinematicConfig, KinematicRetargeter, cache_path, load_or_retarget, load_or_retarget_traced,
+    CacheOutcome, KinematicConfig, KinematicRetargeter, cache_path, load_or_retarget,
+    load_or_retarget_traced,
 };
 use ictrl_robots::{DataDir, Robot};
 use std::path::PathBuf;
@@ -15,7 +16,10 @@ struct TempDir(PathBuf);
 
 impl TempDir {
     fn new(name: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("ictrl-retarget-cache-{name}-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!(
+            "ictrl-retarget-cache-{name}-{}",
+            std::process::id()
+        ));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("temp dir");
         Self(dir)
@@ -48,7 +52,8 @@ fn miss_then_hit_returns_identical_data() {
     assert_eq!(second.outcome, CacheOutcome::Hit);
     assert_eq!(second.reference, first.reference);
     assert_eq!(second.report, first.report);
-    let (reference, report) = load_or_retarget(&dir.0, &robot, &library, CLIP, &retargeter).expect("hit");
+    let (reference, report) =
+        load_or_retarget(&dir.0, &robot, &library, CLIP, &retargeter).expect("hit");
     assert_eq!((reference, report), (first.reference, first.report));
 }
 
@@ -61,7 +66,10 @@ fn corrupt_entries_are_rebuilt() {
     let header_end = text.find('\n').expect("header line");
 
     // One digit of the payload changed: the checksum no longer matches.
-    let digit = header_end + text[header_end..].find(|c: char| c.is_ascii_digit() && c != '9').expect("a digit");
+    let digit = header_end
+        + text[header_end..]
+            .find(|c: char| c.is_ascii_digit() && c != '9')
+            .expect("a digit");
     let mut flipped = text.clone().into_bytes();
     flipped[digit] += 1;
     // A truncated file, garbage, an empty file, and a valid checksum over a payload that does not fit BRUCE.
@@ -80,14 +88,21 @@ fn corrupt_entries_are_rebuilt() {
         ("foreign robot", foreign_file.into_bytes()),
     ] {
         std::fs::write(&good.path, &bytes).expect("write");
-        let rebuilt = load_or_retarget_traced(&dir.0, &robot, &library, CLIP, &retargeter).expect("rebuild");
-        assert!(matches!(rebuilt.outcome, CacheOutcome::Corrupt(_)), "{what}: {:?}", rebuilt.outcome);
+        let rebuilt =
+            load_or_retarget_traced(&dir.0, &robot, &library, CLIP, &retargeter).expect("rebuild");
+        assert!(
+            matches!(rebuilt.outcome, CacheOutcome::Corrupt(_)),
+            "{what}: {:?}",
+            rebuilt.outcome
+        );
         assert_eq!(rebuilt.reference, good.reference, "{what}");
         // The file is rewritten (its report's timing differs from the first build's, its key does not).
         let new_text = std::fs::read_to_string(&good.path).expect("read");
-        let new_header: serde_json::Value = serde_json::from_str(new_text.split('\n').next().expect("header")).expect("header");
+        let new_header: serde_json::Value =
+            serde_json::from_str(new_text.split('\n').next().expect("header")).expect("header");
         assert_eq!(new_header["key"], header["key"], "{what}");
-        let hit = load_or_retarget_traced(&dir.0, &robot, &library, CLIP, &retargeter).expect("hit");
+        let hit =
+            load_or_retarget_traced(&dir.0, &robot, &library, CLIP, &retargeter).expect("hit");
         assert_eq!(hit.outcome, CacheOutcome::Hit, "{what}");
         assert_eq!(hit.reference, good.reference, "{what}");
     }
@@ -101,7 +116,10 @@ fn changed_inputs_make_entries_stale() {
     let built = load_or_retarget_traced(&dir.0, &robot, &library, CLIP, &default).expect("build");
 
     // Other retargeter settings: same file, different key.
-    let other = KinematicRetargeter::new(KinematicConfig { smoothness_weight: 0.2, ..KinematicConfig::default() });
+    let other = KinematicRetargeter::new(KinematicConfig {
+        smoothness_weight: 0.2,
+        ..KinematicConfig::default()
+    });
     assert_eq!(cache_path(&dir.0, &robot, CLIP, &other), built.path);
     let rebuilt = load_or_retarget_traced(&dir.0, &robot, &library, CLIP, &other).expect("rebuild");
     assert_eq!(rebuilt.outcome, CacheOutcome::Stale);
@@ -111,36 +129,58 @@ fn changed_inputs_make_entries_stale() {
     let mut config = robot.config.clone();
     config.scale *= 1.01;
     let scaled = Robot::from_config(&DataDir::resolve(None).expect("data"), config).expect("robot");
-    let rebuilt = load_or_retarget_traced(&dir.0, &scaled, &library, CLIP, &other).expect("rebuild");
+    let rebuilt =
+        load_or_retarget_traced(&dir.0, &scaled, &library, CLIP, &other).expect("rebuild");
     assert_eq!(rebuilt.outcome, CacheOutcome::Stale);
 
     // A changed BVH file, in a private copy of the library (outside the repository).
     let motions = dir.0.join("motions");
     std::fs::create_dir_all(motions.join("cmu")).expect("dir");
     let entry = library.get(CLIP).expect("entry").clone();
-    std::fs::write(motions.join("manifest.json"), serde_json::to_string(&[&entry]).expect("json")).expect("manifest");
+    std::fs::write(
+        motions.join("manifest.json"),
+        serde_json::to_string(&[&entry]).expect("json"),
+    )
+    .expect("manifest");
     let bvh = common::clip_text(&library, CLIP);
     std::fs::write(motions.join(&entry.file), &bvh).expect("bvh");
     let private = MotionLibrary::load(&motions).expect("private library");
     let cache = dir.0.join("cache");
     let first = load_or_retarget_traced(&cache, &robot, &private, CLIP, &default).expect("build");
     assert_eq!(first.outcome, CacheOutcome::Missing);
-    assert_eq!(first.reference, built.reference, "the same BVH gives the same reference");
+    assert_eq!(
+        first.reference, built.reference,
+        "the same BVH gives the same reference"
+    );
     let last_line_start = bvh.trim_end().rfind('\n').expect("lines") + 1;
-    let edited = format!("{}{}", &bvh[..last_line_start], bvh[last_line_start..].replacen(' ', " 1", 1));
+    let edited = format!(
+        "{}{}",
+        &bvh[..last_line_start],
+        bvh[last_line_start..].replacen(' ', " 1", 1)
+    );
     std::fs::write(motions.join(&entry.file), edited).expect("bvh");
-    let second = load_or_retarget_traced(&cache, &robot, &private, CLIP, &default).expect("rebuild");
+    let second =
+        load_or_retarget_traced(&cache, &robot, &private, CLIP, &default).expect("rebuild");
     assert_eq!(second.outcome, CacheOutcome::Stale);
 }
 
 #[test]
 fn unknown_clip_is_an_error() {
     let dir = TempDir::new("unknown");
-    let err = load_or_retarget(&dir.0, &bruce(), &common::library(), "cmu_99_99", &KinematicRetargeter::default());
+    let err = load_or_retarget(
+        &dir.0,
+        &bruce(),
+        &common::library(),
+        "cmu_99_99",
+        &KinematicRetargeter::default(),
+    );
     assert!(err.is_err());
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::Digest;
-    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }

@@ -31,8 +31,8 @@ use crate::library::{LibraryError, MotionLibrary};
 use crate::retarget::error::{Result, RetargetError};
 use crate::retarget::quality::RetargetReport;
 use crate::retarget::reference::ReferenceMotion;
-use crate::retarget::retargeter::Retargeter;
 use crate::retarget::retarget_with_report;
+use crate::retarget::retargeter::Retargeter;
 
 /// Environment variable naming the cache directory.
 pub const CACHE_ENV: &str = "ICTRL_CACHE";
@@ -47,7 +47,11 @@ pub fn default_cache_dir() -> Result<PathBuf> {
 }
 
 /// [`default_cache_dir`] for given values of `ICTRL_CACHE`, `XDG_CACHE_HOME` and `HOME` (empty = unset).
-pub fn cache_dir_from(ictrl_cache: Option<PathBuf>, xdg_cache_home: Option<PathBuf>, home: Option<PathBuf>) -> Result<PathBuf> {
+pub fn cache_dir_from(
+    ictrl_cache: Option<PathBuf>,
+    xdg_cache_home: Option<PathBuf>,
+    home: Option<PathBuf>,
+) -> Result<PathBuf> {
     let set = |v: Option<PathBuf>| v.filter(|p| !p.as_os_str().is_empty());
     if let Some(dir) = set(ictrl_cache) {
         return Ok(dir);
@@ -55,7 +59,9 @@ pub fn cache_dir_from(ictrl_cache: Option<PathBuf>, xdg_cache_home: Option<PathB
     if let Some(dir) = set(xdg_cache_home) {
         return Ok(dir.join("ictrl"));
     }
-    set(home).map(|home| home.join(".cache").join("ictrl")).ok_or(RetargetError::NoCacheDir)
+    set(home)
+        .map(|home| home.join(".cache").join("ictrl"))
+        .ok_or(RetargetError::NoCacheDir)
 }
 
 /// What the cache held for a request.
@@ -107,19 +113,39 @@ fn sha256_hex(bytes: &[u8]) -> String {
 
 /// File name characters other than ASCII letters, digits, `-`, `_` and `.` become `_`.
 fn file_safe(name: &str) -> String {
-    name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect()
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 /// Path of the cache file for `robot`, `clip_id` and `retargeter` in `cache_dir`.
-pub fn cache_path(cache_dir: &Path, robot: &Robot, clip_id: &str, retargeter: &dyn Retargeter) -> PathBuf {
+pub fn cache_path(
+    cache_dir: &Path,
+    robot: &Robot,
+    clip_id: &str,
+    retargeter: &dyn Retargeter,
+) -> PathBuf {
     cache_dir
         .join("references")
         .join(file_safe(robot.name()))
-        .join(format!("{}.{}.json", file_safe(clip_id), file_safe(retargeter.id())))
+        .join(format!(
+            "{}.{}.json",
+            file_safe(clip_id),
+            file_safe(retargeter.id())
+        ))
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RetargetError + '_ {
-    move |source| RetargetError::CacheIo { path: path.to_path_buf(), source }
+    move |source| RetargetError::CacheIo {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 /// Loads the reference of `clip_id` on `robot` from the cache in `cache_dir`, or retargets it (and caches it)
@@ -143,19 +169,30 @@ pub fn load_or_retarget_traced(
     clip_id: &str,
     retargeter: &dyn Retargeter,
 ) -> Result<Cached> {
-    let entry = library.get(clip_id).ok_or_else(|| LibraryError::UnknownMotion {
-        id: clip_id.to_string(),
-        available: library.len(),
-    })?;
+    let entry = library
+        .get(clip_id)
+        .ok_or_else(|| LibraryError::UnknownMotion {
+            id: clip_id.to_string(),
+            available: library.len(),
+        })?;
     let bvh_path = library.bvh_path(clip_id)?;
-    let bvh_bytes = std::fs::read(&bvh_path).map_err(|source| LibraryError::BvhRead { path: bvh_path.clone(), source })?;
-    let urdf_bytes = std::fs::read(&robot.model.urdf_path).map_err(io_err(&robot.model.urdf_path))?;
-    let conversion = HumanMotionConfig { skip_first_frame: entry.tpose_frame0, ..HumanMotionConfig::default() };
+    let bvh_bytes = std::fs::read(&bvh_path).map_err(|source| LibraryError::BvhRead {
+        path: bvh_path.clone(),
+        source,
+    })?;
+    let urdf_bytes =
+        std::fs::read(&robot.model.urdf_path).map_err(io_err(&robot.model.urdf_path))?;
+    let conversion = HumanMotionConfig {
+        skip_first_frame: entry.tpose_frame0,
+        ..HumanMotionConfig::default()
+    };
 
     let mut hasher = Sha256::new();
     let config_json = serde_json::to_string(&robot.config)?;
-    let conversion_text =
-        format!("unit {CMU_UNIT_M} skip {} fps {DEFAULT_TARGET_FPS} {:?}", conversion.skip_first_frame, conversion.target_fps);
+    let conversion_text = format!(
+        "unit {CMU_UNIT_M} skip {} fps {DEFAULT_TARGET_FPS} {:?}",
+        conversion.skip_first_frame, conversion.target_fps
+    );
     for part in [
         FORMAT.as_bytes(),
         robot.name().as_bytes(),
@@ -175,7 +212,12 @@ pub fn load_or_retarget_traced(
     let path = cache_path(cache_dir, robot, clip_id, retargeter);
     let outcome = match read_entry(&path, &key, robot, clip_id, &retargeter.tag()) {
         Ok(payload) => {
-            return Ok(Cached { reference: payload.reference, report: payload.report, outcome: CacheOutcome::Hit, path });
+            return Ok(Cached {
+                reference: payload.reference,
+                report: payload.report,
+                outcome: CacheOutcome::Hit,
+                path,
+            });
         }
         Err(outcome) => outcome,
     };
@@ -184,9 +226,14 @@ pub fn load_or_retarget_traced(
         path: bvh_path.clone(),
         source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
     })?;
-    let bvh = Bvh::parse(&text).map_err(|source| LibraryError::Bvh { path: bvh_path.clone(), source })?;
-    let human = HumanMotion::from_bvh(&bvh, &conversion)
-        .map_err(|source| LibraryError::Human { id: clip_id.to_string(), source })?;
+    let bvh = Bvh::parse(&text).map_err(|source| LibraryError::Bvh {
+        path: bvh_path.clone(),
+        source,
+    })?;
+    let human = HumanMotion::from_bvh(&bvh, &conversion).map_err(|source| LibraryError::Human {
+        id: clip_id.to_string(),
+        source,
+    })?;
     let (reference, report) = retarget_with_report(retargeter, robot, &human, clip_id)?;
     let payload_text = serde_json::to_string(&Payload { reference, report })?;
     let header = Header {
@@ -204,11 +251,22 @@ pub fn load_or_retarget_traced(
     std::fs::rename(&tmp, &path).map_err(io_err(&path))?;
     // Return what a later hit will read, so hits and misses give identical data.
     let payload: Payload = serde_json::from_str(&payload_text)?;
-    Ok(Cached { reference: payload.reference, report: payload.report, outcome, path })
+    Ok(Cached {
+        reference: payload.reference,
+        report: payload.report,
+        outcome,
+        path,
+    })
 }
 
 /// Reads and checks one cache file; `Err` says why it cannot be used.
-fn read_entry(path: &Path, key: &str, robot: &Robot, clip_id: &str, tag: &str) -> Result<Payload, CacheOutcome> {
+fn read_entry(
+    path: &Path,
+    key: &str,
+    robot: &Robot,
+    clip_id: &str,
+    tag: &str,
+) -> Result<Payload, CacheOutcome> {
     let corrupt = |why: &str| CacheOutcome::Corrupt(why.to_string());
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
@@ -216,7 +274,9 @@ fn read_entry(path: &Path, key: &str, robot: &Robot, clip_id: &str, tag: &str) -
         Err(e) => return Err(CacheOutcome::Corrupt(format!("unreadable: {e}"))),
     };
     let text = std::str::from_utf8(&bytes).map_err(|_| corrupt("not UTF-8"))?;
-    let (header_line, payload_text) = text.split_once('\n').ok_or_else(|| corrupt("no header line"))?;
+    let (header_line, payload_text) = text
+        .split_once('\n')
+        .ok_or_else(|| corrupt("no header line"))?;
     let header: Header = serde_json::from_str(header_line).map_err(|_| corrupt("bad header"))?;
     if header.format != FORMAT || header.format_version != FORMAT_VERSION {
         return Err(corrupt("unknown format"));
@@ -227,8 +287,12 @@ fn read_entry(path: &Path, key: &str, robot: &Robot, clip_id: &str, tag: &str) -
     if sha256_hex(payload_text.as_bytes()) != header.payload_sha256 {
         return Err(corrupt("checksum mismatch"));
     }
-    let payload: Payload = serde_json::from_str(payload_text).map_err(|_| corrupt("bad payload JSON"))?;
-    payload.reference.check(robot).map_err(|e| CacheOutcome::Corrupt(e.to_string()))?;
+    let payload: Payload =
+        serde_json::from_str(payload_text).map_err(|_| corrupt("bad payload JSON"))?;
+    payload
+        .reference
+        .check(robot)
+        .map_err(|e| CacheOutcome::Corrupt(e.to_string()))?;
     if payload.reference.motion_id != clip_id || payload.reference.retargeter != tag {
         return Err(CacheOutcome::Stale);
     }
@@ -244,8 +308,14 @@ mod tests {
         let p = |s: &str| Some(PathBuf::from(s));
         assert_eq!(cache_dir_from(p("/c"), p("/x"), p("/h")).ok(), p("/c"));
         assert_eq!(cache_dir_from(p(""), p("/x"), p("/h")).ok(), p("/x/ictrl"));
-        assert_eq!(cache_dir_from(None, None, p("/h")).ok(), p("/h/.cache/ictrl"));
-        assert!(matches!(cache_dir_from(None, p(""), None), Err(RetargetError::NoCacheDir)));
+        assert_eq!(
+            cache_dir_from(None, None, p("/h")).ok(),
+            p("/h/.cache/ictrl")
+        );
+        assert!(matches!(
+            cache_dir_from(None, p(""), None),
+            Err(RetargetError::NoCacheDir)
+        ));
     }
 
     #[test]

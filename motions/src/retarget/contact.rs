@@ -25,12 +25,20 @@ pub struct ContactThresholds {
 
 impl Default for ContactThresholds {
     fn default() -> Self {
-        Self { toe_height_m: 0.08, ankle_height_m: 0.12, speed_m_s: 0.5 }
+        Self {
+            toe_height_m: 0.08,
+            ankle_height_m: 0.12,
+            speed_m_s: 0.5,
+        }
     }
 }
 
 /// Per-frame contacts `[left, right]` of `human`; `feet` are the `[toe, ankle]` joint indices of each foot.
-pub(crate) fn detect_contacts(human: &HumanMotion, feet: [[usize; 2]; 2], t: &ContactThresholds) -> Vec<[bool; 2]> {
+pub(crate) fn detect_contacts(
+    human: &HumanMotion,
+    feet: [[usize; 2]; 2],
+    t: &ContactThresholds,
+) -> Vec<[bool; 2]> {
     let frames = human.frames();
     let n = frames.len();
     let fps = human.fps();
@@ -57,7 +65,10 @@ pub(crate) fn detect_contacts(human: &HumanMotion, feet: [[usize; 2]; 2], t: &Co
                 if k == 0 || k + 1 == n {
                     return raw[k][f];
                 }
-                let votes = [raw[a][f], raw[k][f], raw[b][f]].iter().filter(|c| **c).count();
+                let votes = [raw[a][f], raw[k][f], raw[b][f]]
+                    .iter()
+                    .filter(|c| **c)
+                    .count();
                 votes >= 2
             })
         })

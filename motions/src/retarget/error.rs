@@ -17,7 +17,11 @@ pub enum RetargetError {
     #[error("retargeting gave a non-finite value at frame {frame}")]
     NotFinite { frame: usize },
     #[error("reference '{motion}' for robot '{robot}' is invalid: {detail}")]
-    InvalidReference { robot: String, motion: String, detail: String },
+    InvalidReference {
+        robot: String,
+        motion: String,
+        detail: String,
+    },
     #[error(transparent)]
     Library(#[from] LibraryError),
     #[error("no cache directory: set ICTRL_CACHE (or XDG_CACHE_HOME or HOME)")]

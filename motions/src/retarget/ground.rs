@@ -13,21 +13,33 @@
 
 /// Root z offsets `dz` (m) for per-frame lowest foot points `feet_min_z` (`[left, right]`, with the solver's
 /// root) and contacts.
-pub(crate) fn root_offsets(feet_min_z: &[[f64; 2]], contacts: &[[bool; 2]], half_window: usize) -> Vec<f64> {
+pub(crate) fn root_offsets(
+    feet_min_z: &[[f64; 2]],
+    contacts: &[[bool; 2]],
+    half_window: usize,
+) -> Vec<f64> {
     let n = feet_min_z.len();
     let raw: Vec<Option<f64>> = feet_min_z
         .iter()
         .zip(contacts)
         .map(|(z, c)| {
-            let lowest = (0..2).filter(|&f| c[f]).map(|f| z[f]).fold(f64::INFINITY, f64::min);
+            let lowest = (0..2)
+                .filter(|&f| c[f])
+                .map(|f| z[f])
+                .fold(f64::INFINITY, f64::min);
             lowest.is_finite().then_some(-lowest)
         })
         .collect();
     let mut dz = vec![0.0; n];
     let known: Vec<usize> = (0..n).filter(|&k| raw[k].is_some()).collect();
     if known.is_empty() {
-        let lowest = feet_min_z.iter().flatten().copied().fold(f64::INFINITY, f64::min);
-        dz.iter_mut().for_each(|d| *d = if lowest.is_finite() { -lowest } else { 0.0 });
+        let lowest = feet_min_z
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        dz.iter_mut()
+            .for_each(|d| *d = if lowest.is_finite() { -lowest } else { 0.0 });
     } else {
         let value = |k: usize| raw[k].unwrap_or(0.0);
         for pair in known.windows(2) {
@@ -47,7 +59,11 @@ pub(crate) fn root_offsets(feet_min_z: &[[f64; 2]], contacts: &[[bool; 2]], half
             dz[a..=b].iter().sum::<f64>() / (b - a + 1) as f64
         })
         .collect();
-    smoothed.iter().zip(feet_min_z).map(|(d, z)| d.max(-z[0].min(z[1]))).collect()
+    smoothed
+        .iter()
+        .zip(feet_min_z)
+        .map(|(d, z)| d.max(-z[0].min(z[1])))
+        .collect()
 }
 
 #[cfg(test)]

@@ -94,7 +94,12 @@ impl<'a> IkSolver<'a> {
                 at = links[l].parent;
             }
         }
-        let default_q = robot.default_q_rad.iter().zip(lower.iter().zip(&upper)).map(|(q, (l, u))| q.clamp(*l, *u)).collect();
+        let default_q = robot
+            .default_q_rad
+            .iter()
+            .zip(lower.iter().zip(&upper))
+            .map(|(q, (l, u))| q.clamp(*l, *u))
+            .collect();
         Self {
             robot,
             map,
@@ -128,7 +133,13 @@ impl<'a> IkSolver<'a> {
     /// Solves one frame in place: `q` is the warm start on entry (clamped into the limits) and the solution on
     /// return; `q_prev` is what the smoothness term pulls towards. Returns the final cost; the solver is left
     /// linearised at the returned `q` ([`Self::poses`] are its link poses).
-    pub fn solve(&mut self, q: &mut [f64], q_prev: &[f64], targets: &FrameTargets, max_iterations: usize) -> f64 {
+    pub fn solve(
+        &mut self,
+        q: &mut [f64],
+        q_prev: &[f64],
+        targets: &FrameTargets,
+        max_iterations: usize,
+    ) -> f64 {
         for (i, v) in q.iter_mut().enumerate() {
             *v = v.clamp(self.lower[i], self.upper[i]);
         }
@@ -173,15 +184,29 @@ impl<'a> IkSolver<'a> {
     /// Dofs to re-seed because a segment is off by more than `max_angle_rad` at `q` (the last linearisation
     /// point) while a joint of its chain is at a limit: the dofs of those segments that do not also move the
     /// torso point (`Spine1`). Sorted, de-duplicated.
-    pub fn stuck_dofs(&self, q: &[f64], targets: &FrameTargets, max_angle_rad: f64, out: &mut Vec<usize>) {
+    pub fn stuck_dofs(
+        &self,
+        q: &[f64],
+        targets: &FrameTargets,
+        max_angle_rad: f64,
+        out: &mut Vec<usize>,
+    ) {
         out.clear();
         let min_cos = max_angle_rad.cos();
         for (s, seg) in self.map.segments.iter().enumerate() {
             let d = self.points_w[seg.robot[1]] - self.points_w[seg.robot[0]];
             let cos = d.dot(&targets.segment_dirs[s]) / d.norm().max(1e-12);
-            let at_limit = seg.dofs.iter().any(|&(j, _, _)| q[j] <= self.lower[j] || q[j] >= self.upper[j]);
+            let at_limit = seg
+                .dofs
+                .iter()
+                .any(|&(j, _, _)| q[j] <= self.lower[j] || q[j] >= self.upper[j]);
             if cos < min_cos && at_limit {
-                out.extend(seg.dofs.iter().map(|d| d.0).filter(|d| !self.map.torso_dofs.contains(d)));
+                out.extend(
+                    seg.dofs
+                        .iter()
+                        .map(|d| d.0)
+                        .filter(|d| !self.map.torso_dofs.contains(d)),
+                );
             }
         }
         out.sort_unstable();
@@ -249,7 +274,14 @@ impl<'a> IkSolver<'a> {
                 }
                 self.cols.push(proj * dp);
             }
-            cost += accumulate(&mut self.h, &mut self.g, n, seg.dofs.iter().map(|d| d.0), &self.cols, &r);
+            cost += accumulate(
+                &mut self.h,
+                &mut self.g,
+                n,
+                seg.dofs.iter().map(|d| d.0),
+                &self.cols,
+                &r,
+            );
         }
         for (f, frame) in map.frames.iter().enumerate() {
             let rot = self.poses[frame.link].rotation * frame.rest.inverse();
@@ -265,7 +297,14 @@ impl<'a> IkSolver<'a> {
                 for &j in &frame.dofs {
                     self.cols.push(self.axis_w[j].cross(&a) * w);
                 }
-                cost += accumulate(&mut self.h, &mut self.g, n, frame.dofs.iter().copied(), &self.cols, &r);
+                cost += accumulate(
+                    &mut self.h,
+                    &mut self.g,
+                    n,
+                    frame.dofs.iter().copied(),
+                    &self.cols,
+                    &r,
+                );
             }
         }
         for (e, eff) in map.effectors.iter().enumerate() {
@@ -288,7 +327,14 @@ impl<'a> IkSolver<'a> {
                 }
                 self.cols.push(dp * w);
             }
-            cost += accumulate(&mut self.h, &mut self.g, n, eff.dofs.iter().map(|d| d.0), &self.cols, &r);
+            cost += accumulate(
+                &mut self.h,
+                &mut self.g,
+                n,
+                eff.dofs.iter().map(|d| d.0),
+                &self.cols,
+                &r,
+            );
         }
         if t.level_feet {
             let low = map.feet_lowest_points(&self.poses);
@@ -306,9 +352,19 @@ impl<'a> IkSolver<'a> {
                 }
                 self.cols.push(Vector3::new(0.0, 0.0, dz * w));
             }
-            cost += accumulate(&mut self.h, &mut self.g, n, map.feet_dofs.iter().map(|d| d.0), &self.cols, &r);
+            cost += accumulate(
+                &mut self.h,
+                &mut self.g,
+                n,
+                map.feet_dofs.iter().map(|d| d.0),
+                &self.cols,
+                &r,
+            );
         }
-        let (ws, wd) = (cfg.smoothness_weight * cfg.smoothness_weight, cfg.default_pose_weight * cfg.default_pose_weight);
+        let (ws, wd) = (
+            cfg.smoothness_weight * cfg.smoothness_weight,
+            cfg.default_pose_weight * cfg.default_pose_weight,
+        );
         for i in 0..n {
             let (ds, dd) = (q[i] - q_prev[i], q[i] - self.default_q[i]);
             self.h[i * n + i] += ws + wd;
@@ -323,7 +379,8 @@ impl<'a> IkSolver<'a> {
         let n = self.n;
         self.free.clear();
         for (i, &qi) in q.iter().enumerate() {
-            let held = (qi <= self.lower[i] && self.g[i] > 0.0) || (qi >= self.upper[i] && self.g[i] < 0.0);
+            let held = (qi <= self.lower[i] && self.g[i] > 0.0)
+                || (qi >= self.upper[i] && self.g[i] < 0.0);
             if !held {
                 self.free.push(i);
             }
@@ -410,7 +467,7 @@ mod tests {
     use crate::library::MotionLibrary;
     use crate::retarget::kinematic::{TargetState, frame_targets};
     use ictrl_robots::{DataDir, robot_names};
-    
+
     /// The analytic gradient `Jᵀr` must match central differences of the cost `|r|²` (= 2·Jᵀr) on every robot.
     #[test]
     fn analytic_gradient_matches_finite_differences() {
@@ -423,10 +480,25 @@ mod tests {
             let cfg = KinematicConfig::default();
             let mut solver = IkSolver::new(&robot, &map, &cfg);
             let mut targets = FrameTargets::default();
-            frame_targets(&map, &human, 200, &cfg, [true, false], &mut TargetState::default(), &mut targets);
+            frame_targets(
+                &map,
+                &human,
+                200,
+                &cfg,
+                [true, false],
+                &mut TargetState::default(),
+                &mut targets,
+            );
             // A pose inside the limits, away from the default.
-            let q: Vec<f64> = robot.model.joints.iter().enumerate()
-                .map(|(i, j)| j.lower_rad + (j.upper_rad - j.lower_rad) * (0.3 + 0.4 * ((i * 7 % 5) as f64 / 5.0)))
+            let q: Vec<f64> = robot
+                .model
+                .joints
+                .iter()
+                .enumerate()
+                .map(|(i, j)| {
+                    j.lower_rad
+                        + (j.upper_rad - j.lower_rad) * (0.3 + 0.4 * ((i * 7 % 5) as f64 / 5.0))
+                })
                 .collect();
             let q_prev: Vec<f64> = q.iter().map(|v| v + 0.01).collect();
             solver.linearize(&q, &q_prev, &targets);
@@ -436,8 +508,14 @@ mod tests {
                 let (mut qp, mut qm) = (q.clone(), q.clone());
                 qp[i] += h;
                 qm[i] -= h;
-                let fd = (solver.linearize(&qp, &q_prev, &targets) - solver.linearize(&qm, &q_prev, &targets)) / (2.0 * h);
-                assert!((fd - 2.0 * g[i]).abs() < 1e-5 * (1.0 + fd.abs()), "{name} joint {i}: fd {fd}, analytic {}", 2.0 * g[i]);
+                let fd = (solver.linearize(&qp, &q_prev, &targets)
+                    - solver.linearize(&qm, &q_prev, &targets))
+                    / (2.0 * h);
+                assert!(
+                    (fd - 2.0 * g[i]).abs() < 1e-5 * (1.0 + fd.abs()),
+                    "{name} joint {i}: fd {fd}, analytic {}",
+                    2.0 * g[i]
+                );
             }
         }
     }

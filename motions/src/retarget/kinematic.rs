@@ -129,7 +129,10 @@ pub(crate) struct TargetState {
 
 impl Default for TargetState {
     fn default() -> Self {
-        Self { root_rotation: UnitQuaternion::identity(), foot_headings: [UnitQuaternion::identity(); 2] }
+        Self {
+            root_rotation: UnitQuaternion::identity(),
+            foot_headings: [UnitQuaternion::identity(); 2],
+        }
     }
 }
 
@@ -152,7 +155,8 @@ pub(crate) fn frame_targets(
     out.segment_dirs.clear();
     for s in &map.segments {
         let d = p[s.human[1]] - p[s.human[0]];
-        out.segment_dirs.push(d.try_normalize(1e-9).unwrap_or_else(Vector3::z));
+        out.segment_dirs
+            .push(d.try_normalize(1e-9).unwrap_or_else(Vector3::z));
     }
     out.frame_axes.clear();
     for f in &map.frames {
@@ -163,7 +167,11 @@ pub(crate) fn frame_targets(
     // A foot's standing offset turns with the root's heading while the foot swings (smoothly, time constant
     // `foot_heading_time_constant_s`) and stays put while it is planted, so a planted foot's target does not
     // move when the pelvis twists.
-    let follow = if k == 0 { 1.0 } else { 1.0 - (-human.dt_s() / cfg.foot_heading_time_constant_s.max(1e-9)).exp() };
+    let follow = if k == 0 {
+        1.0
+    } else {
+        1.0 - (-human.dt_s() / cfg.foot_heading_time_constant_s.max(1e-9)).exp()
+    };
     for (f, h) in state.foot_headings.iter_mut().enumerate() {
         if !contacts[f] || k == 0 {
             *h = h.slerp(&yaw, follow);
@@ -174,7 +182,8 @@ pub(crate) fn frame_targets(
     out.effector_weights.clear();
     for e in &map.effectors {
         let turn = e.foot.map_or(yaw, |f| state.foot_headings[f]);
-        out.effector_rel.push((p[e.human] - p[e.human_anchor]) * e.scale + turn * e.offset_heading);
+        out.effector_rel
+            .push((p[e.human] - p[e.human_anchor]) * e.scale + turn * e.offset_heading);
         out.effector_weights.push(match e.foot {
             None => cfg.hand_position_weight,
             Some(f) if contacts[f] => cfg.contact_foot_position_weight,
@@ -218,11 +227,28 @@ impl Retargeter for KinematicRetargeter {
         // Re-seeds: the default pose and the middle of the limits (for the stuck dofs only).
         let seeds: [Vec<f64>; 2] = [
             solver.default_q().to_vec(),
-            robot.model.joints.iter().map(|j| 0.5 * (j.lower_rad + j.upper_rad)).collect(),
+            robot
+                .model
+                .joints
+                .iter()
+                .map(|j| 0.5 * (j.lower_rad + j.upper_rad))
+                .collect(),
         ];
         for (k, &contact) in contacts.iter().enumerate() {
-            frame_targets(&map, human, k, &self.config, contact, &mut state, &mut targets);
-            let iterations = if k == 0 { self.config.first_frame_iterations } else { self.config.max_iterations };
+            frame_targets(
+                &map,
+                human,
+                k,
+                &self.config,
+                contact,
+                &mut state,
+                &mut targets,
+            );
+            let iterations = if k == 0 {
+                self.config.first_frame_iterations
+            } else {
+                self.config.max_iterations
+            };
             let mut cost = solver.solve(&mut q, &q_prev, &targets, iterations);
             if k >= next_restart {
                 solver.stuck_dofs(&q, &targets, restart_rad, &mut stuck);
@@ -236,7 +262,8 @@ impl Retargeter for KinematicRetargeter {
                     for &d in &stuck {
                         seed[d] = s[d];
                     }
-                    let c = solver.solve(&mut seed, &q_prev, &targets, self.config.restart_iterations);
+                    let c =
+                        solver.solve(&mut seed, &q_prev, &targets, self.config.restart_iterations);
                     if c < cost {
                         cost = c;
                         q.clone_from(&seed);

@@ -35,8 +35,19 @@ pub const SEGMENTS: &[(&str, &str, &str)] = &[
 
 /// Robot points every robot needs (the root, legs and arms).
 pub const REQUIRED_POINTS: &[&str] = &[
-    "Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg", "RightLeg", "RightFoot", "LeftArm", "LeftForeArm",
-    "LeftHand", "RightArm", "RightForeArm", "RightHand",
+    "Hips",
+    "LeftUpLeg",
+    "LeftLeg",
+    "LeftFoot",
+    "RightUpLeg",
+    "RightLeg",
+    "RightFoot",
+    "LeftArm",
+    "LeftForeArm",
+    "LeftHand",
+    "RightArm",
+    "RightForeArm",
+    "RightHand",
 ];
 
 /// Frames whose forward axis (link x in the zero pose) is also a limb direction of the quality metric.
@@ -133,12 +144,17 @@ fn union(a: &[usize], b: &[usize]) -> Vec<(usize, bool, bool)> {
     let mut all: Vec<usize> = a.iter().chain(b).copied().collect();
     all.sort_unstable();
     all.dedup();
-    all.into_iter().map(|d| (d, a.contains(&d), b.contains(&d))).collect()
+    all.into_iter()
+        .map(|d| (d, a.contains(&d), b.contains(&d)))
+        .collect()
 }
 
 /// Pelvis frame from joint positions: y from the right to the left hip, z the up joint's direction made
 /// orthogonal to y, x = y × z.
-pub(crate) fn pelvis_frame(positions: &[Vector3<f64>], pelvis: [usize; 4]) -> Option<UnitQuaternion<f64>> {
+pub(crate) fn pelvis_frame(
+    positions: &[Vector3<f64>],
+    pelvis: [usize; 4],
+) -> Option<UnitQuaternion<f64>> {
     let [hips, left, right, up] = pelvis;
     let y = (positions[left] - positions[right]).try_normalize(1e-9)?;
     let up = positions[up] - positions[hips];
@@ -165,12 +181,21 @@ impl RetargetMap {
     /// Resolves `robot.config.retarget` against `human`'s skeleton.
     pub fn new(robot: &Robot, human: &HumanMotion) -> Result<Self> {
         let cfg = &robot.config.retarget;
-        let bad = |detail: String| RetargetError::Config { robot: robot.name().to_string(), detail };
-        let human_joint = |name: &str| {
-            human.joint_index(name).ok_or_else(|| RetargetError::MissingHumanJoint(name.to_string()))
+        let bad = |detail: String| RetargetError::Config {
+            robot: robot.name().to_string(),
+            detail,
         };
-        let link_index =
-            |name: &str| robot.model.link_index(name).ok_or_else(|| bad(format!("no link '{name}' in the URDF")));
+        let human_joint = |name: &str| {
+            human
+                .joint_index(name)
+                .ok_or_else(|| RetargetError::MissingHumanJoint(name.to_string()))
+        };
+        let link_index = |name: &str| {
+            robot
+                .model
+                .link_index(name)
+                .ok_or_else(|| bad(format!("no link '{name}' in the URDF")))
+        };
         for name in REQUIRED_POINTS {
             if !cfg.points.contains_key(*name) {
                 return Err(bad(format!("points.{name} is missing")));
@@ -186,7 +211,11 @@ impl RetargetMap {
             }
             let link = link_index(&p.link)?;
             point_names.push(name.as_str());
-            points.push(RobotPoint { link, offset: Point3::from(p.offset_m), dofs: dof_chain(robot, link) });
+            points.push(RobotPoint {
+                link,
+                offset: Point3::from(p.offset_m),
+                dofs: dof_chain(robot, link),
+            });
         }
         let point = |name: &str| point_names.iter().position(|n| *n == name);
 
@@ -204,7 +233,9 @@ impl RetargetMap {
             .collect::<Result<Vec<_>>>()?;
 
         let zero_q = vec![0.0; robot.dof()];
-        let rest_poses = robot.model.forward_kinematics(&Isometry3::identity(), &zero_q);
+        let rest_poses = robot
+            .model
+            .forward_kinematics(&Isometry3::identity(), &zero_q);
         let frames = cfg
             .frames
             .iter()
@@ -227,11 +258,16 @@ impl RetargetMap {
         let rest_h = rest_positions(human);
         let rest_point = |i: usize| (rest_poses[points[i].link] * points[i].offset).coords;
         let req = |name: &str| point(name).ok_or_else(|| bad(format!("points.{name} is missing")));
-        let bone = |name: &str| -> Result<f64> { Ok(human.rest_offsets_m()[human_joint(name)?].norm()) };
+        let bone =
+            |name: &str| -> Result<f64> { Ok(human.rest_offsets_m()[human_joint(name)?].norm()) };
         let mut effectors = Vec::new();
-        for (hand, elbow, shoulder) in [("LeftHand", "LeftForeArm", "LeftArm"), ("RightHand", "RightForeArm", "RightArm")] {
+        for (hand, elbow, shoulder) in [
+            ("LeftHand", "LeftForeArm", "LeftArm"),
+            ("RightHand", "RightForeArm", "RightArm"),
+        ] {
             let (ph, pe, ps) = (req(hand)?, req(elbow)?, req(shoulder)?);
-            let robot_len = (rest_point(pe) - rest_point(ps)).norm() + (rest_point(ph) - rest_point(pe)).norm();
+            let robot_len =
+                (rest_point(pe) - rest_point(ps)).norm() + (rest_point(ph) - rest_point(pe)).norm();
             let human_len = bone(elbow)? + bone(hand)?;
             if !(robot_len > 1e-6 && human_len > 1e-6) {
                 return Err(bad(format!("the arm ending at {hand} has zero length")));
@@ -250,12 +286,17 @@ impl RetargetMap {
         let scale = robot.config.scale;
         let hips_h = human_joint("Hips")?;
         let root_rest = rest_poses[0].translation.vector;
-        for (side, (foot, knee, hip)) in
-            [("LeftFoot", "LeftLeg", "LeftUpLeg"), ("RightFoot", "RightLeg", "RightUpLeg")].into_iter().enumerate()
+        for (side, (foot, knee, hip)) in [
+            ("LeftFoot", "LeftLeg", "LeftUpLeg"),
+            ("RightFoot", "RightLeg", "RightUpLeg"),
+        ]
+        .into_iter()
+        .enumerate()
         {
             let pf = req(foot)?;
             let leg = bone(knee)? + bone(foot)?;
-            let standing_h = rest_h[human_joint(hip)?] - rest_h[hips_h] - Vector3::new(0.0, 0.0, leg);
+            let standing_h =
+                rest_h[human_joint(hip)?] - rest_h[hips_h] - Vector3::new(0.0, 0.0, leg);
             let robot_rel = rest_point(pf) - root_rest;
             effectors.push(Effector {
                 human: human_joint(foot)?,
@@ -269,7 +310,12 @@ impl RetargetMap {
             });
         }
 
-        let pelvis = [hips_h, human_joint("LeftUpLeg")?, human_joint("RightUpLeg")?, human_joint(&cfg.pelvis_up_joint)?];
+        let pelvis = [
+            hips_h,
+            human_joint("LeftUpLeg")?,
+            human_joint("RightUpLeg")?,
+            human_joint(&cfg.pelvis_up_joint)?,
+        ];
         let pelvis_rest_inv = pelvis_frame(&rest_h, pelvis)
             .ok_or_else(|| bad("the human rest pose has a degenerate pelvis".into()))?
             .inverse();
@@ -297,20 +343,34 @@ impl RetargetMap {
             [human_joint("LeftToeBase")?, human_joint("LeftFoot")?],
             [human_joint("RightToeBase")?, human_joint("RightFoot")?],
         ];
-        let torso_dofs = point("Spine1").or(point("Hips")).map(|p| points[p].dofs.clone()).unwrap_or_default();
+        let torso_dofs = point("Spine1")
+            .or(point("Hips"))
+            .map(|p| points[p].dofs.clone())
+            .unwrap_or_default();
         let foot_shapes_coarse = foot_shapes.each_ref().map(|shapes| {
             shapes
                 .iter()
                 .map(|(l, c)| {
                     let geometry = match &c.geometry {
-                        Geometry::Points(points) => Geometry::Points(Arc::new(extreme_points(points))),
+                        Geometry::Points(points) => {
+                            Geometry::Points(Arc::new(extreme_points(points)))
+                        }
                         other => other.clone(),
                     };
-                    (*l, CollisionShape { origin: c.origin, geometry })
+                    (
+                        *l,
+                        CollisionShape {
+                            origin: c.origin,
+                            geometry,
+                        },
+                    )
                 })
                 .collect::<Vec<_>>()
         });
-        let feet_dofs = union(&dof_chain(robot, robot.left_foot_link), &dof_chain(robot, robot.right_foot_link));
+        let feet_dofs = union(
+            &dof_chain(robot, robot.left_foot_link),
+            &dof_chain(robot, robot.right_foot_link),
+        );
         Ok(Self {
             points,
             segments,
@@ -345,7 +405,10 @@ impl RetargetMap {
     /// Lowest z of each foot's collision geometry, `[left, right]`, for link poses `poses`.
     pub fn feet_min_z(&self, poses: &[Isometry3<f64>]) -> [f64; 2] {
         self.foot_shapes.each_ref().map(|shapes| {
-            shapes.iter().map(|(l, c)| c.geometry.min_z(&(poses[*l] * c.origin))).fold(f64::INFINITY, f64::min)
+            shapes
+                .iter()
+                .map(|(l, c)| c.geometry.min_z(&(poses[*l] * c.origin)))
+                .fold(f64::INFINITY, f64::min)
         })
     }
 
@@ -356,7 +419,9 @@ impl RetargetMap {
             shapes
                 .iter()
                 .map(|(l, c)| lowest_point(&c.geometry, &(poses[*l] * c.origin)))
-                .fold(Vector3::repeat(f64::INFINITY), |a, b| if b.z < a.z { b } else { a })
+                .fold(Vector3::repeat(f64::INFINITY), |a, b| {
+                    if b.z < a.z { b } else { a }
+                })
         })
     }
 
@@ -382,7 +447,11 @@ fn extreme_points(points: &[Point3<f64>]) -> Vec<Point3<f64>> {
     for i in 0..SUPPORT_DIRECTIONS {
         let z = 1.0 - 2.0 * (i as f64 + 0.5) / SUPPORT_DIRECTIONS as f64;
         let r = (1.0 - z * z).sqrt();
-        let dir = Vector3::new(r * (golden * i as f64).cos(), r * (golden * i as f64).sin(), z);
+        let dir = Vector3::new(
+            r * (golden * i as f64).cos(),
+            r * (golden * i as f64).sin(),
+            z,
+        );
         let best = points
             .iter()
             .enumerate()
@@ -404,21 +473,39 @@ pub(crate) fn lowest_point(geometry: &Geometry, pose: &Isometry3<f64>) -> Vector
     let z_row = r.matrix().row(2).transpose(); // world z of each shape-frame axis
     let down = |v: f64| if v > 0.0 { -1.0 } else { 1.0 };
     let local = match geometry {
-        Geometry::Box { half_extents: h } => Point3::new(down(z_row.x) * h.x, down(z_row.y) * h.y, down(z_row.z) * h.z),
+        Geometry::Box { half_extents: h } => Point3::new(
+            down(z_row.x) * h.x,
+            down(z_row.y) * h.y,
+            down(z_row.z) * h.z,
+        ),
         Geometry::Sphere { radius } => return pose.translation.vector - Vector3::z() * *radius,
-        Geometry::Capsule { radius, half_length } => {
+        Geometry::Capsule {
+            radius,
+            half_length,
+        } => {
             let end = pose * Point3::new(0.0, 0.0, down(z_row.z) * half_length);
             return end.coords - Vector3::z() * *radius;
         }
-        Geometry::Cylinder { radius, half_length } => {
-            let radial = Vector3::new(z_row.x, z_row.y, 0.0).try_normalize(1e-12).unwrap_or_else(Vector3::zeros);
-            Point3::new(-radial.x * radius, -radial.y * radius, down(z_row.z) * half_length)
+        Geometry::Cylinder {
+            radius,
+            half_length,
+        } => {
+            let radial = Vector3::new(z_row.x, z_row.y, 0.0)
+                .try_normalize(1e-12)
+                .unwrap_or_else(Vector3::zeros);
+            Point3::new(
+                -radial.x * radius,
+                -radial.y * radius,
+                down(z_row.z) * half_length,
+            )
         }
         Geometry::Points(points) => {
             return points
                 .iter()
                 .map(|p| (pose * p).coords)
-                .fold(Vector3::repeat(f64::INFINITY), |a, b| if b.z < a.z { b } else { a });
+                .fold(Vector3::repeat(f64::INFINITY), |a, b| {
+                    if b.z < a.z { b } else { a }
+                });
         }
     };
     (pose * local).coords
@@ -439,19 +526,39 @@ mod tests {
         let poses = [
             Isometry3::identity(),
             Isometry3::new(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.3, -0.5, 0.2)),
-            Isometry3::new(Vector3::new(0.0, 0.0, 1.0), Vector3::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0)),
+            Isometry3::new(
+                Vector3::new(0.0, 0.0, 1.0),
+                Vector3::new(std::f64::consts::FRAC_PI_2, 0.0, 0.0),
+            ),
         ];
         let shapes = [
-            Geometry::Box { half_extents: Vector3::new(0.1, 0.05, 0.02) },
+            Geometry::Box {
+                half_extents: Vector3::new(0.1, 0.05, 0.02),
+            },
             Geometry::Sphere { radius: 0.04 },
-            Geometry::Cylinder { radius: 0.03, half_length: 0.1 },
-            Geometry::Capsule { radius: 0.03, half_length: 0.1 },
-            Geometry::Points(Arc::new(vec![Point3::new(0.0, 0.0, 0.0), Point3::new(0.1, 0.2, -0.3), Point3::new(-0.2, 0.1, 0.05)])),
+            Geometry::Cylinder {
+                radius: 0.03,
+                half_length: 0.1,
+            },
+            Geometry::Capsule {
+                radius: 0.03,
+                half_length: 0.1,
+            },
+            Geometry::Points(Arc::new(vec![
+                Point3::new(0.0, 0.0, 0.0),
+                Point3::new(0.1, 0.2, -0.3),
+                Point3::new(-0.2, 0.1, 0.05),
+            ])),
         ];
         for pose in &poses {
             for shape in &shapes {
                 let p = lowest_point(shape, pose);
-                assert!((p.z - shape.min_z(pose)).abs() < 1e-9, "{shape:?} at {pose:?}: {} vs {}", p.z, shape.min_z(pose));
+                assert!(
+                    (p.z - shape.min_z(pose)).abs() < 1e-9,
+                    "{shape:?} at {pose:?}: {} vs {}",
+                    p.z,
+                    shape.min_z(pose)
+                );
             }
         }
     }

@@ -38,7 +38,8 @@ use ictrl_robots::Robot;
 use crate::human::HumanMotion;
 
 pub use cache::{
-    CACHE_ENV, CacheOutcome, Cached, cache_dir_from, cache_path, default_cache_dir, load_or_retarget, load_or_retarget_traced,
+    CACHE_ENV, CacheOutcome, Cached, cache_dir_from, cache_path, default_cache_dir,
+    load_or_retarget, load_or_retarget_traced,
 };
 pub use contact::ContactThresholds;
 pub use error::{Result, RetargetError};

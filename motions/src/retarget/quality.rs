@@ -64,23 +64,39 @@ pub struct RetargetReport {
 
 /// Measures `reference` against `human` (the motion it was retargeted from); `elapsed_s` is the time the
 /// retargeting took.
-pub fn evaluate(robot: &Robot, human: &HumanMotion, reference: &ReferenceMotion, elapsed_s: f64) -> Result<RetargetReport> {
+pub fn evaluate(
+    robot: &Robot,
+    human: &HumanMotion,
+    reference: &ReferenceMotion,
+    elapsed_s: f64,
+) -> Result<RetargetReport> {
     reference.check(robot)?;
     if reference.num_frames() != human.num_frames() {
         return Err(RetargetError::InvalidReference {
             robot: reference.robot.clone(),
             motion: reference.motion_id.clone(),
-            detail: format!("{} frames, the human motion {}", reference.num_frames(), human.num_frames()),
+            detail: format!(
+                "{} frames, the human motion {}",
+                reference.num_frames(),
+                human.num_frames()
+            ),
         });
     }
     let map = RetargetMap::new(robot, human)?;
     let names = map.limb_names();
     let feet: Vec<(usize, usize)> = FOOT_FRAMES
         .iter()
-        .filter_map(|(_, joint)| map.frames.iter().find(|f| f.human_name == *joint).map(|f| (f.human, f.link)))
+        .filter_map(|(_, joint)| {
+            map.frames
+                .iter()
+                .find(|f| f.human_name == *joint)
+                .map(|f| (f.human, f.link))
+        })
         .collect();
-    let foot_rest: Vec<_> =
-        feet.iter().map(|(_, link)| map.frames.iter().find(|f| f.link == *link).map(|f| f.rest)).collect();
+    let foot_rest: Vec<_> = feet
+        .iter()
+        .map(|(_, link)| map.frames.iter().find(|f| f.link == *link).map(|f| f.rest))
+        .collect();
     let mut sums = vec![0.0; names.len()];
     let mut maxes = vec![0.0_f64; names.len()];
     let mut violations = 0;
@@ -102,11 +118,17 @@ pub fn evaluate(robot: &Robot, human: &HumanMotion, reference: &ReferenceMotion,
                 violations += 1;
             }
         }
-        robot.model.forward_kinematics_into(&frame.root_pose_world(), &frame.q_ref_rad, &mut poses);
+        robot
+            .model
+            .forward_kinematics_into(&frame.root_pose_world(), &frame.q_ref_rad, &mut poses);
         let mut errors = Vec::with_capacity(names.len());
         for s in &map.segments {
-            let robot_dir = map.point_world(s.robot[1], &poses) - map.point_world(s.robot[0], &poses);
-            errors.push(angle(robot_dir, h.positions[s.human[1]] - h.positions[s.human[0]]));
+            let robot_dir =
+                map.point_world(s.robot[1], &poses) - map.point_world(s.robot[0], &poses);
+            errors.push(angle(
+                robot_dir,
+                h.positions[s.human[1]] - h.positions[s.human[0]],
+            ));
         }
         for ((human_joint, link), rest) in feet.iter().zip(&foot_rest) {
             let rest = rest.unwrap_or_default();
@@ -146,7 +168,15 @@ pub fn evaluate(robot: &Robot, human: &HumanMotion, reference: &ReferenceMotion,
     let limbs: BTreeMap<String, LimbError> = names
         .iter()
         .zip(sums.iter().zip(&maxes))
-        .map(|(name, (s, m))| (name.to_string(), LimbError { mean_deg: s / n, max_deg: *m }))
+        .map(|(name, (s, m))| {
+            (
+                name.to_string(),
+                LimbError {
+                    mean_deg: s / n,
+                    max_deg: *m,
+                },
+            )
+        })
         .collect();
     let count = names.len().max(1) as f64;
     Ok(RetargetReport {
@@ -159,9 +189,17 @@ pub fn evaluate(robot: &Robot, human: &HumanMotion, reference: &ReferenceMotion,
         limbs,
         joint_limit_violations: violations,
         max_foot_penetration_m: max_pen,
-        contact_foot_height_mean_m: if contact_count > 0 { contact_height / contact_count as f64 } else { 0.0 },
+        contact_foot_height_mean_m: if contact_count > 0 {
+            contact_height / contact_count as f64
+        } else {
+            0.0
+        },
         foot_slide_total_m: slide,
-        foot_slide_per_contact_m: if phases > 0 { slide / phases as f64 } else { 0.0 },
+        foot_slide_per_contact_m: if phases > 0 {
+            slide / phases as f64
+        } else {
+            0.0
+        },
         contact_phases: phases,
         human_foot_slide_total_m: human_slide,
         elapsed_s,

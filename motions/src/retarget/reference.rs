@@ -62,7 +62,10 @@ pub struct ReferenceFrame {
 impl ReferenceFrame {
     /// Root link pose in the world.
     pub fn root_pose_world(&self) -> Isometry3<f64> {
-        Isometry3::from_parts(Translation3::from(Vector3::from(self.root_pos_world_m)), self.root_rotation_world())
+        Isometry3::from_parts(
+            Translation3::from(Vector3::from(self.root_pos_world_m)),
+            self.root_rotation_world(),
+        )
     }
 
     /// Root link orientation in the world.
@@ -89,7 +92,10 @@ impl ReferenceFrame {
 
     /// Foot link origins `[left, right]`, world, m.
     pub fn feet_pos_world(&self) -> [Vector3<f64>; 2] {
-        [Vector3::from(self.left_foot_pos_world_m), Vector3::from(self.right_foot_pos_world_m)]
+        [
+            Vector3::from(self.left_foot_pos_world_m),
+            Vector3::from(self.right_foot_pos_world_m),
+        ]
     }
 }
 
@@ -146,7 +152,9 @@ impl ReferenceMotion {
             return Err(RetargetError::NoFrames);
         }
         if poses.root_world.len() != n || poses.contacts.len() != n {
-            return Err(invalid("q, root and contact arrays differ in length".into()));
+            return Err(invalid(
+                "q, root and contact arrays differ in length".into(),
+            ));
         }
         if !(fps.is_finite() && fps > 0.0) {
             return Err(invalid(format!("fps must be positive, got {fps}")));
@@ -168,21 +176,33 @@ impl ReferenceMotion {
         for k in 0..n {
             let q = &poses.q_rad[k];
             if q.len() != robot.dof() {
-                return Err(invalid(format!("frame {k} has {} joint angles, the robot {}", q.len(), robot.dof())));
+                return Err(invalid(format!(
+                    "frame {k} has {} joint angles, the robot {}",
+                    q.len(),
+                    robot.dof()
+                )));
             }
             let (dq, inv) = central(n, k, dt_s, |a, b| {
-                poses.q_rad[b].iter().zip(&poses.q_rad[a]).map(|(x, y)| x - y).collect::<Vec<_>>()
+                poses.q_rad[b]
+                    .iter()
+                    .zip(&poses.q_rad[a])
+                    .map(|(x, y)| x - y)
+                    .collect::<Vec<_>>()
             });
             let qd: Vec<f64> = dq.iter().map(|d| d * inv).collect();
             let (dp, inv) = central(n, k, dt_s, |a, b| {
                 poses.root_world[b].translation.vector - poses.root_world[a].translation.vector
             });
             let v_world = dp * inv;
-            let (dr, inv) = central(n, k, dt_s, |a, b| (rotations[b] * rotations[a].inverse()).scaled_axis());
+            let (dr, inv) = central(n, k, dt_s, |a, b| {
+                (rotations[b] * rotations[a].inverse()).scaled_axis()
+            });
             let w_world = dr * inv;
             let r = rotations[k];
             let root = Isometry3::from_parts(poses.root_world[k].translation, r);
-            robot.model.forward_kinematics_into(&root, q, &mut link_poses);
+            robot
+                .model
+                .forward_kinematics_into(&root, q, &mut link_poses);
             let v3 = |v: Vector3<f64>| [v.x, v.y, v.z];
             let foot = |l: usize| v3(link_poses[l].translation.vector);
             let frame = ReferenceFrame {
@@ -249,7 +269,11 @@ impl ReferenceMotion {
             detail,
         };
         if self.robot != robot.name() {
-            return Err(invalid(format!("made for robot '{}', not '{}'", self.robot, robot.name())));
+            return Err(invalid(format!(
+                "made for robot '{}', not '{}'",
+                self.robot,
+                robot.name()
+            )));
         }
         let names: Vec<&str> = robot.model.joints.iter().map(|j| j.name.as_str()).collect();
         if self.joint_names != names {
