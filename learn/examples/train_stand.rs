@@ -27,9 +27,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(v) = env("LAYERS") { config.network.hidden_layers = v.parse()?; }
     if let Some(v) = env("LR") { config.ppo.learning_rate = v.parse()?; }
     if let Some(v) = env("LOGSTD") { config.network.init_log_std = v.parse()?; }
+    if let Some(v) = env("OGAIN") { config.network.actor_output_gain = v.parse()?; }
     if let Some(v) = env("SEED") { config.seed = v.parse()?; }
     if let Some(v) = env("TKL") { config.ppo.target_kl = v.parse().ok(); }
     if let Some(v) = env("DELTA") { let d: f64 = v.parse()?; config.env.delta = ictrl_sim::env::Delta { legs_deg: d, torso_deg: d, arms_deg: d }; }
+    if let Some(v) = env("DELTA_ARMS_ONLY") { config.env.delta = ictrl_sim::env::Delta { legs_deg: 0.0, torso_deg: 0.0, arms_deg: v.parse()? }; }
     if let Some(v) = env("FRAMES") { frames = v.parse()?; }
     config.budget = Budget::steps(iterations * config.ppo.batch_size() as u64);
     config.checkpoint_every = 1000;

@@ -164,6 +164,10 @@ pub struct NetworkConfig {
     /// Initial `log σ` of the policy (default 0).
     #[config(default = 0.0)]
     pub init_log_std: f64,
+    /// Initial gain of the policy mean's output layer (default 0.01, so the first policy is ≈ the PD
+    /// reference; larger values start from a random, state-dependent residual).
+    #[config(default = 0.01)]
+    pub actor_output_gain: f64,
 }
 
 impl Default for NetworkConfig {
@@ -178,6 +182,12 @@ impl NetworkConfig {
             return Err(LearnError::Invalid(format!(
                 "networks need at least one hidden layer of at least one unit, got {} × {}",
                 self.hidden_layers, self.hidden_size
+            )));
+        }
+        if !(self.actor_output_gain.is_finite() && (0.0..=100.0).contains(&self.actor_output_gain)) {
+            return Err(LearnError::Invalid(format!(
+                "actor_output_gain must be in [0, 100], got {}",
+                self.actor_output_gain
             )));
         }
         if !(self.init_log_std.is_finite() && (-10.0..=2.0).contains(&self.init_log_std)) {
@@ -308,6 +318,7 @@ impl TrainConfig {
             .with_hidden_size(self.network.hidden_size)
             .with_hidden_layers(self.network.hidden_layers)
             .with_init_log_std(self.network.init_log_std)
+            .with_output_gain(self.network.actor_output_gain)
             .with_init_seed(crate::rng::derive_seed(self.seed, crate::rng::stream::ACTOR_INIT, 0))
     }
 

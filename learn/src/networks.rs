@@ -88,6 +88,9 @@ pub struct ActorConfig {
     /// Initial `log σ` of every action dimension (default 0: σ = 1, CleanRL).
     #[config(default = 0.0)]
     pub init_log_std: f64,
+    /// Gain of the mean's output layer at initialisation (default 0.01, CleanRL: the initial mean is ≈ 0).
+    #[config(default = 0.01)]
+    pub output_gain: f64,
     /// Seed of the weight initialisation (default 0; the trainer derives it from the run seed).
     #[config(default = 0)]
     pub init_seed: u64,
@@ -104,7 +107,8 @@ pub struct Actor {
 impl ActorConfig {
     pub fn init(&self, device: &Device) -> Actor {
         let mut rng = ChaCha8Rng::seed_from_u64(self.init_seed);
-        let mlp = Mlp::new(self.obs_dim, self.action_dim, self.hidden_size, self.hidden_layers, 0.01, &mut rng, device);
+        let mlp =
+            Mlp::new(self.obs_dim, self.action_dim, self.hidden_size, self.hidden_layers, self.output_gain, &mut rng, device);
         let log_std = vec![self.init_log_std as f32; self.action_dim];
         Actor { mlp, log_std: Param::from_data(TensorData::new(log_std, [self.action_dim]), device) }
     }

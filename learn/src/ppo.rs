@@ -417,3 +417,101 @@ fn tensor1(data: Vec<f32>, device: &Device) -> Tensor<1> {
 pub(crate) fn to_vec<const D: usize>(t: Tensor<D>) -> Result<Vec<f32>> {
     t.into_data().try_into_vec::<f32>().map_err(|e| LearnError::Invalid(format!("tensor data: {e:?}")))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A learner with a tiny network and a hand-made batch: one observation (all zeros), actions drawn
+    /// around the current mean, advantage = sign of the noise of action 0, returns = 1.
+    fn tiny(norm_adv: bool) -> (Ppo, Vec<f32>) {
+        let cfg = PpoConfig {
+            num_envs: 8,
+            num_steps: 32,
+            num_minibatches: 2,
+            update_epochs: 4,
+            learning_rate: 1e-3,
+            target_kl: None,
+            norm_adv,
+            ..PpoConfig::default()
+        };
+        let actor = ActorConfig::new(3, 2).with_hidden_size(16).with_hidden_layers(1);
+        let critic = CriticConfig::new(4).with_hidden_size(16).with_hidden_layers(1);
+        let mut ppo = Ppo::new(cfg, &actor, &critic, 5, &Device::flex()).expect("ppo");
+        let infer = ppo.device.clone().without_autodiff();
+        let policy = ppo.agent.valid();
+        let mean = to_vec(policy.actor.forward(tensor2(vec![0.0; 3], 1, 3, &infer))).expect("mean");
+        let n = ppo.buffer.len();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for i in 0..n {
+            let mut lp = -2.0 * HALF_LN_2PI; // σ = 1
+            for j in 0..2 {
+                let eps: f32 = StandardNormal.sample(&mut rng);
+                ppo.buffer.actions[i * 2 + j] = mean[j] + eps;
+                lp -= 0.5 * eps * eps;
+                if j == 0 {
+                    ppo.buffer.advantages[i] = eps.signum();
+                }
+            }
+            ppo.buffer.logprobs[i] = lp;
+            ppo.buffer.returns[i] = 1.0;
+        }
+        (ppo, mean)
+    }
+
+    #[test]
+    fn update_moves_the_mean_towards_advantageous_actions_and_the_value_towards_returns() {
+        let (mut ppo, before) = tiny(true);
+        let v_before = to_vec(ppo.agent.valid().critic.forward(tensor2(vec![0.0; 4], 1, 4, &Device::flex()))).expect("v");
+        // Adam moves each parameter by about `lr` per step: 8 steps of 1e-2 move the output bias ≈ 0.08.
+        let (stats, cancelled) = ppo.update(1e-2, &AtomicBool::new(false)).expect("update");
+        assert!(!cancelled);
+        assert_eq!(stats.minibatches, 8);
+        let after = to_vec(ppo.agent.valid().actor.forward(tensor2(vec![0.0; 3], 1, 3, &Device::flex()))).expect("mean");
+        let v_after = to_vec(ppo.agent.valid().critic.forward(tensor2(vec![0.0; 4], 1, 4, &Device::flex()))).expect("v");
+        assert!(after[0] > before[0] + 0.04, "mean 0 should rise: {before:?} → {after:?}");
+        assert!(v_after[0] > v_before[0] + 0.04, "value should approach 1: {v_before:?} → {v_after:?}");
+        assert!(stats.policy_loss < 0.0, "the surrogate improves over the epochs: {stats:?}");
+    }
+
+    #[test]
+    fn the_inference_snapshot_follows_the_trained_weights() {
+        let (mut ppo, _) = tiny(true);
+        ppo.update(1e-2, &AtomicBool::new(false)).expect("update");
+        let x = vec![0.3, -1.0, 2.0, 0.5, 0.0, -0.2];
+        let plain = ppo.device.clone().without_autodiff();
+        let snapshot = to_vec(ppo.agent.valid().actor.forward(tensor2(x.clone(), 2, 3, &plain))).expect("valid");
+        let trained = to_vec(ppo.agent.actor.forward(tensor2(x.clone(), 2, 3, &ppo.device))).expect("autodiff");
+        let fresh = to_vec(
+            ActorConfig::new(3, 2).with_hidden_size(16).with_hidden_layers(1).init(&plain).forward(tensor2(x, 2, 3, &plain)),
+        )
+        .expect("fresh");
+        assert_eq!(snapshot, trained);
+        assert_ne!(snapshot, fresh);
+    }
+
+    #[test]
+    fn cancel_stops_the_update_at_once() {
+        let (mut ppo, _) = tiny(false);
+        let (stats, cancelled) = ppo.update(1e-3, &AtomicBool::new(true)).expect("update");
+        assert!(cancelled);
+        assert_eq!(stats.minibatches, 0);
+    }
+
+    #[test]
+    fn global_gradient_clipping_bounds_the_norm() {
+        let device = Device::flex().autodiff();
+        let agent = Agent::new(
+            &ActorConfig::new(3, 2).with_hidden_size(8).with_hidden_layers(1),
+            &CriticConfig::new(3).with_hidden_size(8).with_hidden_layers(1),
+            &device,
+        );
+        let x = tensor2(vec![10.0; 6], 2, 3, &device);
+        let loss = agent.critic.forward(x).sum().mul_scalar(100.0);
+        let mut grads = GradientsParams::from_grads(loss.backward(), &agent);
+        let before = clip_grad_norm(&agent, &mut grads, 0.5);
+        assert!(before > 0.5);
+        let after = clip_grad_norm(&agent, &mut grads, 1e9);
+        assert!((after - 0.5).abs() < 1e-3, "{before} → {after}");
+    }
+}

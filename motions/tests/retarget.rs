@@ -29,13 +29,14 @@ fn clips(library: &MotionLibrary) -> Vec<(String, HumanMotion)> {
 
 /// Upper bounds of the mean limb-direction error over all 39 clips, per robot, degrees.
 ///
-/// Measured (release and dev builds give the same figures): BRUCE 6.23°, H1 3.49°, G1 3.63°, ATLAS 3.98°,
-/// JVRC-1 2.49°. The bound is about 15 % above each; what remains is kinematic: BRUCE has 2-DoF shoulders and
-/// ankles without roll, H1 ankles without roll; G1 and H1 cannot bend the torso forward (only waist yaw) and
-/// no robot turns its feet out from the knee's plane as people do. A larger error means a regression.
+/// Measured with the default settings (dev and release builds give the same figures): BRUCE 6.35°, H1 3.60°,
+/// G1 3.72°, ATLAS 4.07°, JVRC-1 2.57°. Each bound is 10–15 % above its figure, so a regression shows while
+/// harmless changes of the solver pass. What remains is kinematic: BRUCE has 2-DoF shoulders and no ankle
+/// roll, H1 no ankle roll, G1 and H1 only waist yaw (the spine's bend goes to the root, the neck's forward lean
+/// stays), and no robot turns its feet out from the knee's plane as people do.
 const MEAN_LIMB_ERROR_BOUND_DEG: &[(&str, f64)] = &[
     ("bruce", 7.2),
-    ("h1", 4.0),
+    ("h1", 4.1),
     ("g1", 4.2),
     ("atlas", 4.6),
     ("jvrc1", 2.9),
@@ -90,10 +91,10 @@ fn every_clip_on_every_robot_within_limits_on_the_ground() {
             "{}: mean limb error {mean:.2}° ≥ {bound}°",
             robot.name()
         );
-        // Feet flagged in contact are on the ground, not floating (measured 3.7–8.4 mm).
+        // Feet flagged in contact are on the ground, not floating (measured 0.8–2.9 mm).
         let height = contact_height_sum / frames as f64;
         assert!(
-            height < 0.015,
+            height < 0.006,
             "{}: contact feet float {height} m on average",
             robot.name()
         );

@@ -16,13 +16,14 @@
 use ictrl_robots::Robot;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
 use crate::human::HumanMotion;
 use crate::retarget::contact::{ContactThresholds, detect_contacts};
 use crate::retarget::error::{Result, RetargetError};
 use crate::retarget::ground::root_offsets;
 use crate::retarget::ik::{FrameTargets, IkSolver};
-use crate::retarget::mapping::{RetargetMap, heading};
+use crate::retarget::mapping::{RetargetMap, heading_rad};
 use crate::retarget::reference::{PoseTrajectory, ReferenceMotion};
 use crate::retarget::retargeter::Retargeter;
 
@@ -36,10 +37,12 @@ const ALGORITHM_REVISION: u32 = 1;
 pub struct KinematicConfig {
     /// Weight of each segment direction (default: `1.0`).
     pub segment_weight: f64,
-    /// Weight of the foot sole normal (the foot link's zero-pose z axis) against the human foot's (default: `1.0`).
+    /// Weight of the foot sole normal (the foot link's zero-pose z axis) against the human foot's; moderate,
+    /// because H1 and BRUCE have no ankle roll and a tilted human sole would twist their legs (default: `0.5`).
     pub foot_sole_weight: f64,
-    /// Weight of the foot forward axis (zero-pose x) against the human foot's; low, because human feet turn out
-    /// from the knee's plane and robot feet cannot (default: `0.3`).
+    /// Weight of the foot forward axis (zero-pose x) against the human foot's (default: `1.0`). Human feet turn
+    /// out from the knee's plane by about 13° in the clips and robot feet cannot, so this trades foot against
+    /// thigh and shin directions.
     pub foot_heading_weight: f64,
     /// Weight of the torso orientation (default: `0.5`).
     pub torso_frame_weight: f64,
@@ -123,15 +126,15 @@ impl KinematicRetargeter {
 pub(crate) struct TargetState {
     /// Root orientation of the last frame (used if a pelvis is degenerate).
     pub root_rotation: UnitQuaternion<f64>,
-    /// Heading the standing offset of each foot turns with.
-    pub foot_headings: [UnitQuaternion<f64>; 2],
+    /// Heading (yaw about world z, rad) the standing offset of each foot turns with.
+    pub foot_headings_rad: [f64; 2],
 }
 
 impl Default for TargetState {
     fn default() -> Self {
         Self {
             root_rotation: UnitQuaternion::identity(),
-            foot_headings: [UnitQuaternion::identity(); 2],
+            foot_headings_rad: [0.0; 2],
         }
     }
 }
@@ -163,7 +166,7 @@ pub(crate) fn frame_targets(
         let r = frame.rotations[f.human];
         out.frame_axes.push([r * Vector3::x(), r * Vector3::z()]);
     }
-    let yaw = heading(&rot);
+    let yaw = heading_rad(&rot);
     // A foot's standing offset turns with the root's heading while the foot swings (smoothly, time constant
     // `foot_heading_time_constant_s`) and stays put while it is planted, so a planted foot's target does not
     // move when the pelvis twists.
@@ -172,16 +175,18 @@ pub(crate) fn frame_targets(
     } else {
         1.0 - (-human.dt_s() / cfg.foot_heading_time_constant_s.max(1e-9)).exp()
     };
-    for (f, h) in state.foot_headings.iter_mut().enumerate() {
+    for (f, h) in state.foot_headings_rad.iter_mut().enumerate() {
         if !contacts[f] || k == 0 {
-            *h = h.slerp(&yaw, follow);
+            let diff = (yaw - *h + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            *h += diff * follow;
         }
     }
     out.level_feet = contacts == [true, true];
     out.effector_rel.clear();
     out.effector_weights.clear();
     for e in &map.effectors {
-        let turn = e.foot.map_or(yaw, |f| state.foot_headings[f]);
+        let turn = e.foot.map_or(yaw, |f| state.foot_headings_rad[f]);
+        let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn);
         out.effector_rel
             .push((p[e.human] - p[e.human_anchor]) * e.scale + turn * e.offset_heading);
         out.effector_weights.push(match e.foot {
@@ -197,9 +202,12 @@ impl Retargeter for KinematicRetargeter {
         "kinematic"
     }
 
+    /// `r<revision>-<first 12 hex digits of the SHA-256 of the settings as JSON>`.
     fn version(&self) -> String {
         let settings = serde_json::to_string(&self.config).unwrap_or_default();
-        format!("r{ALGORITHM_REVISION}:{settings}")
+        let digest = Sha256::digest(settings.as_bytes());
+        let short: String = digest.iter().take(6).map(|b| format!("{b:02x}")).collect();
+        format!("r{ALGORITHM_REVISION}-{short}")
     }
 
     fn retarget(&self, robot: &Robot, human: &HumanMotion) -> Result<ReferenceMotion> {

@@ -511,10 +511,10 @@ pub(crate) fn lowest_point(geometry: &Geometry, pose: &Isometry3<f64>) -> Vector
     (pose * local).coords
 }
 
-/// Rotation about world z that carries the x axis to `r`'s x axis projected on the ground (the heading).
-pub(crate) fn heading(r: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+/// Heading of `r`: the angle about world z of its x axis projected on the ground, rad.
+pub(crate) fn heading_rad(r: &UnitQuaternion<f64>) -> f64 {
     let x = r * Vector3::x();
-    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), x.y.atan2(x.x))
+    x.y.atan2(x.x)
 }
 
 #[cfg(test)]

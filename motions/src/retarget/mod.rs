@@ -14,11 +14,27 @@
 //!
 //! # Measured quality and speed
 //!
-//! All 39 shipped clips (13,659 frames at 60 fps) per robot, [`KinematicRetargeter::default`], release build,
-//! one core of the 2-core development machine, measured with
-//! `cargo run --release -p ictrl-motions --example retarget_bench`:
+//! All 39 shipped clips (13,310 frames at 60 fps) onto each robot with [`KinematicRetargeter::default`], in a
+//! release build on one thread of the 2-core development machine, measured with
 //!
-//! MEASUREMENTS
+//! ```text
+//! cargo run --release -p ictrl-motions --example retarget_bench
+//! ```
+//!
+//! | robot | limb error mean / max (°) | worst clip (mean °) | limit violations | max foot penetration (mm) | contact foot height (mm) | foot slide per contact, robot / human × scale (mm) | frames per CPU-second |
+//! |---|---:|---:|---:|---:|---:|---:|---:|
+//! | BRUCE | 6.35 / 136.7 | cmu_05_16 (10.7) | 0 | 0.000 | 1.3 | 63.6 / 43.4 | 16,600 |
+//! | H1 | 3.60 / 130.6 | cmu_05_16 (7.6) | 0 | 0.000 | 2.0 | 101.8 / 96.4 | 31,000 |
+//! | G1 | 3.72 / 67.5 | cmu_05_10 (7.0) | 0 | 0.000 | 1.0 | 74.1 / 72.3 | 30,200 |
+//! | ATLAS | 4.07 / 143.0 | cmu_05_16 (7.8) | 0 | 0.000 | 2.9 | 150.2 / 96.4 | 17,600 |
+//! | JVRC-1 | 2.57 / 98.6 | cmu_05_16 (6.1) | 0 | 0.000 | 0.8 | 82.6 / 77.1 | 18,900 |
+//!
+//! Frames per CPU-second count the retargeting alone (three runs agreed within 3 %; wall-clock rates were the
+//! same on an idle core and 30–40 % lower while other builds shared the machine). For scale: GMR, the
+//! best-known IK retargeter, reports 35–70 frames/s. Per category the mean error is lowest for walking and
+//! running (1.8–3.2°; BRUCE 3.7° and 5.4°) and highest for dance and bending (3.6–10.6°); maxima above 72° occur
+//! only in single frames of one dance clip (cmu_05_16), where a limb leaves the robot's joint range. Human feet
+//! slide by this measure too: a planted ankle rolls forward over the toes before the foot lifts.
 
 mod cache;
 mod contact;
