@@ -310,6 +310,10 @@ impl Ppo {
 
         // Diagnostics without gradient: KL estimators (detail 12) and the clip fraction.
         let lr_v = to_vec(logratio.detach())?;
+        if std::env::var("ICTRL_DEBUG_RATIO").is_ok() {
+            let max = lr_v.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+            eprintln!("max |logratio| {max:.2e}");
+        }
         let r_v = to_vec(ratio.clone().detach())?;
         let k = lr_v.len().max(1) as f64;
         let old_approx_kl = lr_v.iter().map(|&l| -f64::from(l)).sum::<f64>() / k;
