@@ -32,6 +32,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(v) = env("TKL") { config.ppo.target_kl = v.parse().ok(); }
     if let Some(v) = env("DELTA") { let d: f64 = v.parse()?; config.env.delta = ictrl_sim::env::Delta { legs_deg: d, torso_deg: d, arms_deg: d }; }
     if let Some(v) = env("DELTA_ARMS_ONLY") { config.env.delta = ictrl_sim::env::Delta { legs_deg: 0.0, torso_deg: 0.0, arms_deg: v.parse()? }; }
+    if let Some(v) = env("CLIPV") { config.ppo.clip_vloss = v == "1"; }
+    if let Some(v) = env("NORMR") { config.ppo.norm_reward = v == "1"; }
     if let Some(v) = env("FRAMES") { frames = v.parse()?; }
     config.budget = Budget::steps(iterations * config.ppo.batch_size() as u64);
     config.checkpoint_every = 1000;

@@ -44,6 +44,9 @@ pub enum Command {
         /// Write the reference motion as JSON (format: motions/src/retarget/reference.rs).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Write a rerun recording of the robot reference beside the human skeleton.
+        #[arg(long)]
+        rrd: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },

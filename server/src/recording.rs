@@ -84,6 +84,9 @@ impl Recorder {
         for (tree, poses, color) in
             [("reference", reference, [120u8, 170, 255, 200]), ("executed", executed, [255u8, 140, 60, 255])]
         {
+            if poses.is_empty() {
+                continue;
+            }
             for (name, pose) in self.link_names.iter().zip(poses) {
                 rec.log(format!("{tree}/links/{name}"), &transform(pose))?;
             }
@@ -120,6 +123,17 @@ impl Recorder {
             rec.log(format!("scalars/errors/{name}"), &rerun::Scalars::single(v))?;
         }
         Ok(())
+    }
+
+    /// Logs one frame of a retargeted reference next to its human (no physics): the `reference` tree only.
+    pub fn reference_frame(
+        &self,
+        frame: usize,
+        time_s: f64,
+        reference: &[Isometry3<f64>],
+        human: (&[Vector3<f64>], &[Option<usize>]),
+    ) -> Result<()> {
+        self.frame(frame, time_s, reference, &[], Some(human), &RewardTerms::default(), &StepErrors::default())
     }
 
     /// Flushes everything to the sink.

@@ -22,8 +22,8 @@ pub fn run(cli: Cli) -> Result<()> {
             motions::run(&data()?, search.as_deref(), category.as_deref(), json)
         }
         Some(Command::Stand(args)) => stand::run(&data()?, &args),
-        Some(Command::Retarget { robot, motion, out, json }) => {
-            retarget::run(&data()?, &robot, &motion, out.as_deref(), json)
+        Some(Command::Retarget { robot, motion, out, rrd, json }) => {
+            retarget::run(&data()?, &robot, &motion, out.as_deref(), rrd.as_deref(), json)
         }
         Some(Command::Rollout(args)) => rollout::run(&data()?, &args),
         Some(Command::Train(args)) => train::train(&data()?, &args),

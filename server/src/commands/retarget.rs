@@ -9,7 +9,14 @@ use ictrl_motions::retarget::{KinematicConfig, KinematicRetargeter, Retargeter};
 use ictrl_robots::{DataDir, Robot};
 use serde_json::json;
 
-pub fn run(data: &DataDir, robot: &str, motion: &str, out: Option<&std::path::Path>, json: bool) -> Result<()> {
+pub fn run(
+    data: &DataDir,
+    robot: &str,
+    motion: &str,
+    out: Option<&std::path::Path>,
+    rrd: Option<&std::path::Path>,
+    json: bool,
+) -> Result<()> {
     let robot = Robot::load(data, robot)?;
     let library = MotionLibrary::load(&data.motions_dir())?;
     let human = library.load_clip(motion)?;
@@ -22,6 +29,19 @@ pub fn run(data: &DataDir, robot: &str, motion: &str, out: Option<&std::path::Pa
         let mut reference = reference.clone();
         reference.motion_id = motion.to_string();
         std::fs::write(path, serde_json::to_vec(&reference)?).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(path) = rrd {
+        // The robot's reference and the human skeleton (scaled like the root), side by side in rerun: the
+        // human is shifted sideways by one robot height so both can be judged by eye.
+        let rec = crate::recording::Recorder::new(&robot, crate::recording::Sink::File(path), &format!("{} {motion}", robot.name()))?;
+        let shift = nalgebra::Vector3::new(0.0, robot.height_m(), 0.0);
+        for (i, f) in reference.frames.iter().enumerate() {
+            let poses = robot.model.forward_kinematics(&f.root_pose_world(), &f.q_ref_rad);
+            let Some(h) = human.frame(i) else { break };
+            let positions: Vec<nalgebra::Vector3<f64>> = h.positions.iter().map(|p| p * robot.config.scale + shift).collect();
+            rec.reference_frame(i, i as f64 / reference.fps, &poses, (&positions, human.parents()))?;
+        }
+        rec.finish()?;
     }
     let summary = json!({
         "robot": robot.name(),
