@@ -40,6 +40,11 @@ fn robots_motions_and_files() {
     assert_eq!(code, 200);
     assert_eq!(human["joints"].as_array().map(Vec::len), Some(31));
     assert!(human["frames"].as_array().map_or(0, Vec::len) > 10);
+    let (code, r) = s.get("/api/references/bruce/cmu_07_01");
+    assert_eq!(code, 200);
+    assert_eq!(r["reference"]["joint_names"].as_array().map(Vec::len), Some(16));
+    assert_eq!(r["report"]["joint_limit_violations"], 0);
+    assert_eq!(s.get("/api/references/bruce/nope").0, 404);
     let (code, spec) = s.get("/api/openapi.json");
     assert_eq!(code, 200);
     assert!(spec["paths"]["/api/rollouts"].is_object(), "OpenAPI lists the rollout endpoint");

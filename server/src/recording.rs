@@ -25,8 +25,6 @@ pub struct Recorder {
 /// Where a recording goes.
 pub enum Sink<'a> {
     File(&'a Path),
-    /// An existing stream (e.g. a gRPC server for a live viewer).
-    Stream(RecordingStream),
 }
 
 impl Recorder {
@@ -37,7 +35,6 @@ impl Recorder {
                 .recording_name(title)
                 .save(path)
                 .with_context(|| format!("creating {}", path.display()))?,
-            Sink::Stream(rec) => rec,
         };
         let model = &robot.model;
         let urdf_dir = robot.urdf_dir();

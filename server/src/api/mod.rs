@@ -26,7 +26,7 @@ pub const MAX_BODY_BYTES: usize = 64 * 1024;
     info(title = "ictrl", description = "I-CTRL trainer and visualiser: robots, motions, rollouts, jobs. See docs/API.md."),
     paths(
         robots::robots_list, robots::robots_get, robots::robots_file,
-        motions::motions_list, motions::motions_get, motions::motions_human,
+        motions::motions_list, motions::motions_get, motions::motions_human, motions::references_get,
         rollouts::rollouts_create, rollouts::rollouts_list, rollouts::rollouts_get, rollouts::rollouts_delete,
         rollouts::rollouts_ws, rollouts::rollouts_recording,
     )

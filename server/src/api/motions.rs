@@ -17,6 +17,7 @@ pub fn router() -> Router<AppState> {
         .route("/motions", get(motions_list))
         .route("/motions/{id}", get(motions_get))
         .route("/motions/{id}/human", get(motions_human))
+        .route("/references/{robot}/{motion}", get(references_get))
 }
 
 #[derive(Debug, Deserialize)]
@@ -93,4 +94,24 @@ pub async fn motions_human(
         "parents": human.parents(),
         "frames": frames,
     })))
+}
+
+/// The retargeted reference of a clip on a robot, with its quality report (retargets on first use).
+#[utoipa::path(get, path = "/api/references/{robot}/{motion}", params(("robot" = String, Path), ("motion" = String, Path)),
+    responses((status = 200, description = "{reference, report}"), (status = 404)))]
+pub async fn references_get(
+    State(state): State<AppState>,
+    Path((robot, motion)): Path<(String, String)>,
+) -> ApiResult<Json<Value>> {
+    let robot = state.robot(&robot)?.robot.clone();
+    check_id("motion", &motion)?;
+    if state.library().get(&motion).is_none() {
+        return Err(AppError::not_found(format!("unknown motion '{motion}'")));
+    }
+    let st = state.clone();
+    let loaded = tokio::task::spawn_blocking(move || st.inner.references.get(&robot, &motion))
+        .await
+        .map_err(|e| AppError::Internal(e.into()))?
+        .map_err(AppError::Internal)?;
+    Ok(Json(json!({ "reference": loaded.reference, "report": loaded.report })))
 }

@@ -6,16 +6,26 @@ use anyhow::{Result, bail};
 use ictrl_robots::{DataDir, Robot};
 use ictrl_sim::physics::RobotTemplate;
 
-pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, json: bool) -> Result<()> {
+/// Checks the common benchmark options and loads the robot.
+fn prepare(data: &DataDir, robot: &str, envs: usize, seconds: f64) -> Result<(f64, Arc<RobotTemplate>)> {
     if envs == 0 {
         bail!("--envs must be at least 1");
     }
     let seconds = super::positive("seconds", seconds)?;
+    warn_if_debug();
+    let robot = Arc::new(Robot::load(data, robot)?);
+    Ok((seconds, Arc::new(RobotTemplate::new(robot)?)))
+}
+
+/// Benchmarks of a debug build say little; say so.
+pub fn warn_if_debug() {
     if cfg!(debug_assertions) {
         eprintln!("warning: this is a debug build; measure with `cargo run --release -- bench ...`");
     }
-    let robot = Arc::new(Robot::load(data, robot)?);
-    let template = Arc::new(RobotTemplate::new(robot)?);
+}
+
+pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, json: bool) -> Result<()> {
+    let (seconds, template) = prepare(data, robot, envs, seconds)?;
     let report = ictrl_sim::bench_sim(&template, envs, seconds)?;
     if json {
         return super::print_json(&report);
@@ -28,15 +38,8 @@ pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, json: bool) -
 }
 
 pub fn env(data: &DataDir, robot: &str, motion: &str, envs: usize, seconds: f64, json: bool) -> Result<()> {
-    if envs == 0 {
-        bail!("--envs must be at least 1");
-    }
-    let seconds = super::positive("seconds", seconds)?;
-    if cfg!(debug_assertions) {
-        eprintln!("warning: this is a debug build; measure with `cargo run --release -- bench ...`");
-    }
-    let robot = Arc::new(Robot::load(data, robot)?);
-    let template = Arc::new(RobotTemplate::new(robot.clone())?);
+    let (seconds, template) = prepare(data, robot, envs, seconds)?;
+    let robot = template.robot.clone();
     let store = crate::references::ReferenceStore::new(Arc::new(ictrl_motions::MotionLibrary::load(&data.motions_dir())?))?;
     let track = store.get(&robot, motion)?.track.clone();
     let report = ictrl_sim::env::bench_env(&template, track, envs, seconds)?;

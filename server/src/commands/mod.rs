@@ -5,7 +5,7 @@ use ictrl_robots::DataDir;
 
 use crate::cli::{BenchCommand, Cli, Command};
 
-mod bench;
+pub mod bench;
 pub mod motions;
 pub mod retarget;
 pub mod robots;

@@ -64,9 +64,7 @@ pub fn run(
 
 /// Retargets the whole library onto one robot on one core and reports frames per second.
 pub fn bench(data: &DataDir, robot: &str, json: bool) -> Result<()> {
-    if cfg!(debug_assertions) {
-        eprintln!("warning: this is a debug build; measure with `cargo run --release -- bench ...`");
-    }
+    super::bench::warn_if_debug();
     let robot = Arc::new(Robot::load(data, robot)?);
     let library = MotionLibrary::load(&data.motions_dir())?;
     let clips = library.list().iter().map(|e| library.load_clip(&e.id)).collect::<Result<Vec<_>, _>>()?;
