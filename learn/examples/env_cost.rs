@@ -38,7 +38,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut done = 0;
     for _ in 0..64 {
         for e in v.envs.iter_mut() {
-            if e.step(&u)?.done.is_some() { done += 1; e.reset(track.clone(), 0, 3)?; }
+            if e.step(&u)?.done.is_some() {
+                done += 1;
+                e.reset(track.clone(), 0, 3)?;
+            }
         }
     }
     println!("sequential 32 envs: {:.0} env-steps/s ({done} dones)", 64.0 * 32.0 / t0.elapsed().as_secs_f64());

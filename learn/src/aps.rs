@@ -235,8 +235,8 @@ mod tests {
         // With many motions the random starts are spread out, not all 0.
         let many = Aps::new(&motions(&[100; 40]), ApsConfig::default(), 1).expect("aps");
         assert!(many.motions().iter().filter(|m| m.start_frame > 0).count() > 30);
-        let fixed = Aps::new(&motions(&[100; 5]), ApsConfig { random_start: false, ..Default::default() }, 1)
-            .expect("aps");
+        let fixed =
+            Aps::new(&motions(&[100; 5]), ApsConfig { random_start: false, ..Default::default() }, 1).expect("aps");
         assert!(fixed.motions().iter().all(|m| m.start_frame == 0));
     }
 

@@ -27,9 +27,18 @@ pub struct PolicyBench {
     pub batch_obs_per_s: f64,
 }
 
-/// Times `CheckpointPolicy::act_batch` on the policy in `dir` with zero-mean random-ish observations:
-/// `calls` batch-1 calls, then `calls / 10` calls at `batch` observations.
-pub fn bench_policy(dir: &Path, batch: usize, calls: usize) -> Result<PolicyBench> {
+/// Batch size of [`bench_policy`]'s throughput measurement (a VecEnv's worth of observations).
+pub const BENCH_BATCH: usize = 64;
+
+/// Times the policy in `dir` (run, checkpoint or policy directory): 2,000 batch-1 calls and 200 calls of
+/// [`BENCH_BATCH`] observations.
+pub fn bench_policy(dir: &Path) -> Result<PolicyBench> {
+    bench_policy_with(dir, BENCH_BATCH, 2000)
+}
+
+/// Times `CheckpointPolicy::act_batch` on the policy in `dir` with fixed observations: `calls` batch-1
+/// calls, then `calls / 10` calls of `batch` observations.
+pub fn bench_policy_with(dir: &Path, batch: usize, calls: usize) -> Result<PolicyBench> {
     let policy = CheckpointPolicy::load(dir)?;
     let d = policy.obs_dim();
     let obs1: Vec<f32> = (0..d).map(|i| ((i * 7919) % 13) as f32 * 0.1 - 0.6).collect();

@@ -27,8 +27,8 @@ use burn::module::Module;
 use burn::prelude::*;
 use burn::store::ModuleRecord;
 use ictrl_sim::env::Delta;
-use serde::{Deserialize, Serialize};
 use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 
 use crate::aps::ApsState;
 use crate::config::TrainConfig;
@@ -101,7 +101,13 @@ pub struct PolicyConfig {
 
 /// Writes a complete checkpoint of iteration `state.iteration` into `run_dir` and makes it the latest.
 /// Returns the checkpoint directory. Keeps the newest `keep` checkpoints.
-pub fn save(run_dir: &Path, config: &TrainConfig, ppo: &Ppo, state: &TrainState, joints: Vec<String>) -> Result<PathBuf> {
+pub fn save(
+    run_dir: &Path,
+    config: &TrainConfig,
+    ppo: &Ppo,
+    state: &TrainState,
+    joints: Vec<String>,
+) -> Result<PathBuf> {
     fs::create_dir_all(run_dir).map_err(LearnError::io(format!("creating {}", run_dir.display())))?;
     let name = checkpoint_name(state.iteration);
     let stage = run_dir.join(format!("{name}.tmp-{}-{}", std::process::id(), unique()));
@@ -142,7 +148,11 @@ pub fn save(run_dir: &Path, config: &TrainConfig, ppo: &Ppo, state: &TrainState,
         }
         fs::remove_dir_all(&final_dir).map_err(LearnError::io(format!("removing {}", final_dir.display())))?;
     }
-    fs::rename(&stage, &final_dir).map_err(LearnError::io(format!("renaming {} to {}", stage.display(), final_dir.display())))?;
+    fs::rename(&stage, &final_dir).map_err(LearnError::io(format!(
+        "renaming {} to {}",
+        stage.display(),
+        final_dir.display()
+    )))?;
     sync_dir(run_dir);
     let latest = Latest { checkpoint: name, iteration: state.iteration, global_step: state.global_step };
     write_json_atomic(&run_dir.join(LATEST_FILE), &latest)?;
@@ -175,6 +185,35 @@ pub fn latest_dir(run_dir: &Path) -> Result<Option<PathBuf>> {
         });
     }
     Ok(Some(dir))
+}
+
+/// What a listing of checkpoints shows about a run (from `latest.json` and the policy export).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointInfo {
+    /// The run directory's name.
+    pub id: String,
+    pub robot: String,
+    pub motions: Vec<String>,
+    pub iteration: u64,
+    pub global_step: u64,
+    /// The latest complete checkpoint directory.
+    pub dir: PathBuf,
+}
+
+/// Describes the latest checkpoint of a run directory.
+pub fn describe(run_dir: &Path) -> Result<CheckpointInfo> {
+    let Some(dir) = latest_dir(run_dir)? else {
+        return Err(LearnError::MissingCheckpoint { path: run_dir.to_path_buf(), detail: "no checkpoint yet".into() });
+    };
+    let policy: PolicyConfig = read_json(&dir.join(POLICY_DIR).join(CONFIG_FILE))?;
+    Ok(CheckpointInfo {
+        id: run_dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().to_string()),
+        robot: policy.robot,
+        motions: policy.motions,
+        iteration: policy.iteration,
+        global_step: policy.global_step,
+        dir,
+    })
 }
 
 /// A checkpoint read back for resuming.
@@ -310,9 +349,7 @@ pub(crate) fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<
 }
 
 fn sync_file(path: &Path) -> Result<()> {
-    File::open(path)
-        .and_then(|f| f.sync_all())
-        .map_err(LearnError::io(format!("syncing {}", path.display())))
+    File::open(path).and_then(|f| f.sync_all()).map_err(LearnError::io(format!("syncing {}", path.display())))
 }
 
 /// Best effort: directory fsync is not available everywhere.

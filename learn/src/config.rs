@@ -1,19 +1,23 @@
 //! The training configuration: everything a run depends on, written as `config.json` into every checkpoint
 //! and read back on resume and at load time.
 //!
-//! Defaults and why (2-core CPU, FACTS.md: one env step ≈ 1 ms of physics per core, a 4,096-sample training
-//! step ≈ 0.4 s):
+//! Defaults and why (2-core CPU; measured in release on BRUCE with the default 8 × 256 networks):
 //! - `num_envs = 32`, `num_steps = 64`: a 2,048-step batch per iteration, collected on both cores by
-//!   [`ictrl_sim::env::VecEnv`]; 32 envs make batched inference cheap per env (one forward per step for all).
-//! - `update_epochs = 4`, `num_minibatches = 4` (512 samples): 16 gradient steps per iteration, so the learner
-//!   takes about as long as the rollout rather than dominating it (CleanRL's 10 × 32 is tuned for a 1-env
-//!   MuJoCo batch of 2,048 and a GPU-free but far cheaper 64 × 64 network).
+//!   [`ictrl_sim::env::VecEnv`] (≈ 1.2 s of physics) with one batched actor and critic forward per step for
+//!   all 32 envs (≈ 0.2 s per rollout).
+//! - `update_epochs = 4`, `num_minibatches = 4` (512 samples, ≈ 130 ms per actor+critic step): at most 16
+//!   gradient steps, ≈ 2 s. With `target_kl` the update usually stops after 1–2 epochs (0.5–1 s), so the
+//!   learner stays below the rollout time and the run makes ≈ 900 env-steps/s end to end. CleanRL's
+//!   10 × 32 suits a 64 × 64 network on a GPU-free 1-env MuJoCo batch, not 8 × 256 on a CPU.
 //! - `learning_rate = 3e-4`, `gamma = 0.99`, `gae_lambda = 0.95`, `clip_coef = 0.2`, `vf_coef = 0.5`,
 //!   `max_grad_norm = 0.5`, `ent_coef = 0`, `norm_adv`, `clip_vloss`: CleanRL `ppo_continuous_action.py`.
-//! - `target_kl = 0.05`: a loose guard for the deep (8-layer) networks; CleanRL's default is off.
+//!   (1e-4 ran all epochs with KL ≈ 0.025 and learned no faster over 60k steps.)
+//! - `target_kl = 0.05`: a guard for the deep (8-layer) networks, whose updates overshoot more than
+//!   CleanRL's 2 × 64 (CleanRL's default is off).
 //! - `anneal_lr = false`: with a `--minutes` budget the schedule would depend on the wall clock.
 //! - Observation normalisation (clip 10) and reward scaling (clip 10): CleanRL's wrappers; the tracking
 //!   reward is up to ≈ 3.1 per step with a −20 fall penalty, so unscaled value targets reach the hundreds.
+//! - `network.init_log_std = −2` (σ ≈ 0.135) instead of CleanRL's 0: see [`NetworkConfig::init_log_std`].
 
 use std::path::PathBuf;
 
@@ -161,8 +165,14 @@ pub struct NetworkConfig {
     /// Hidden layers (default 8, SPEC §8).
     #[config(default = 8)]
     pub hidden_layers: usize,
-    /// Initial `log σ` of the policy (default 0).
-    #[config(default = 0.0)]
+    /// Initial `log σ` of the policy (default −2: σ ≈ 0.135, i.e. residual noise ≈ 4° on the legs and 1.4°
+    /// on the arms at the paper's δ). Measured on BRUCE standing (DR off, 60k steps): with CleanRL's σ = 1
+    /// every episode falls within 0.6 s and PPO did not change the return (−1.0 per step); with σ = e⁻²
+    /// the reward is +0.6 per step from the start, the critic's explained variance reaches 0.6–0.8 and KL
+    /// and clip fraction stay in PPO's usual range. Bounded residual RL starts from a reference that PD
+    /// already tracks; exploration should be small against δ (AMP/PHC-style IsaacGym humanoid imitation
+    /// uses a fixed σ = e^−2.9).
+    #[config(default = -2.0)]
     pub init_log_std: f64,
     /// Initial gain of the policy mean's output layer (default 0.01, so the first policy is ≈ the PD
     /// reference; larger values start from a random, state-dependent residual).

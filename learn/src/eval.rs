@@ -92,9 +92,8 @@ pub fn evaluate<P: Policy + Clone + Sync>(
     options.validate()?;
     check_tracks(template.robot.name(), tracks)?;
     let (levels, motions, episodes) = (options.noise_deg.len(), tracks.len(), options.episodes);
-    let jobs: Vec<(usize, usize, usize)> = (0..levels)
-        .flat_map(|l| (0..motions).flat_map(move |m| (0..episodes).map(move |e| (l, m, e))))
-        .collect();
+    let jobs: Vec<(usize, usize, usize)> =
+        (0..levels).flat_map(|l| (0..motions).flat_map(move |m| (0..episodes).map(move |e| (l, m, e)))).collect();
     let reports: Vec<RolloutReport> = jobs
         .par_iter()
         .map(|&(l, m, e)| {
@@ -112,7 +111,11 @@ pub fn evaluate<P: Policy + Clone + Sync>(
         for track in tracks {
             let rollouts: Vec<RolloutReport> = it.by_ref().take(episodes).collect();
             all.extend(rollouts.iter().cloned());
-            per_motion.push(MotionEval { motion: track.motion.clone(), summary: MetricsSummary::of(&rollouts), rollouts });
+            per_motion.push(MotionEval {
+                motion: track.motion.clone(),
+                summary: MetricsSummary::of(&rollouts),
+                rollouts,
+            });
         }
         out.push(NoiseLevelEval { noise_deg, mean: MetricsSummary::of(&all), motions: per_motion });
     }
@@ -138,7 +141,12 @@ pub fn evaluate_checkpoint(
 }
 
 /// Evaluates the zero-residual baseline (the reference tracked by PD alone) for `robot`.
-pub fn evaluate_zero(robot: &str, tracks: &[Arc<Track>], options: &EvalOptions, data_dir: Option<&Path>) -> Result<EvalReport> {
+pub fn evaluate_zero(
+    robot: &str,
+    tracks: &[Arc<Track>],
+    options: &EvalOptions,
+    data_dir: Option<&Path>,
+) -> Result<EvalReport> {
     let template = template_for(robot, data_dir)?;
     let policy = ZeroPolicy { dof: template.robot.dof() };
     evaluate(&policy, &template, tracks, options)

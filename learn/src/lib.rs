@@ -7,7 +7,7 @@
 //! | `normalizer.rs` | running observation normalisation and reward scaling |
 //! | `aps.rs` | the Automatic Priority Scheduler, paper Algorithm 1 |
 //! | `buffer.rs` | the rollout buffer and GAE |
-//! | `rollout.rs` | the vectorised training environments with auto-reset driven by the APS |
+//! | `rollout.rs` | [`RolloutEnv`], and [`TrainEnvs`]: the vectorised environments with auto-reset driven by the APS |
 //! | `ppo.rs` | PPO: rollout → GAE → clipped losses over minibatch epochs |
 //! | `config.rs` | [`TrainConfig`] (env, networks, PPO hyper-parameters, APS, budget) and its defaults |
 //! | `checkpoint.rs` | the run directory, atomic checkpoints, resume, the inference export |
@@ -22,7 +22,8 @@
 //! - [`evaluate`]`(policy, template, tracks, options) -> Result<EvalReport>`, [`evaluate_checkpoint`],
 //!   [`evaluate_zero`]
 //! - [`CheckpointPolicy::load`]`(dir)`
-//! - [`bench_policy`]`(dir, batch, calls) -> Result<PolicyBench>`
+//! - [`bench_policy`]`(dir) -> Result<PolicyBench>`
+//! - [`checkpoint::describe`]`(run_dir) -> Result<CheckpointInfo>` (for listing checkpoints)
 //!
 //! Networks run on burn's pure-Rust `flex` CPU backend (`Device::flex()`; training on
 //! `Device::flex().autodiff()`).
@@ -43,8 +44,8 @@ pub mod rollout;
 pub mod trainer;
 
 pub use aps::{Aps, ApsConfig, ApsState, ClipEnd, MotionPriority};
-pub use bench::{PolicyBench, bench_policy};
-pub use checkpoint::{LoadedCheckpoint, PolicyConfig, TrainState};
+pub use bench::{BENCH_BATCH, PolicyBench, bench_policy, bench_policy_with};
+pub use checkpoint::{CheckpointInfo, LoadedCheckpoint, PolicyConfig, TrainState};
 pub use config::{Budget, NetworkConfig, PpoConfig, TrainConfig};
 pub use error::{LearnError, Result};
 pub use eval::{EvalOptions, EvalReport, MotionEval, NoiseLevelEval, evaluate, evaluate_checkpoint, evaluate_zero};
@@ -52,5 +53,5 @@ pub use networks::{Actor, ActorConfig, Agent, Critic, CriticConfig};
 pub use normalizer::{ObsNormalizer, RewardScaler, RunningMeanStd};
 pub use policy::CheckpointPolicy;
 pub use ppo::{IterationStats, Ppo, UpdateStats};
-pub use rollout::{EpisodeRecord, TrainEnvs};
+pub use rollout::{EpisodeRecord, RolloutEnv, StepBatch, TrainEnvs};
 pub use trainer::{IterationLog, METRICS_FILE, MetricsLine, StopReason, TrainSummary, read_metrics, train};

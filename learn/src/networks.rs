@@ -85,7 +85,8 @@ pub struct ActorConfig {
     /// Hidden layers (default 8, the paper's).
     #[config(default = 8)]
     pub hidden_layers: usize,
-    /// Initial `log σ` of every action dimension (default 0: σ = 1, CleanRL).
+    /// Initial `log σ` of every action dimension (default 0: σ = 1, CleanRL; training uses
+    /// `NetworkConfig::init_log_std`, default −2).
     #[config(default = 0.0)]
     pub init_log_std: f64,
     /// Gain of the mean's output layer at initialisation (default 0.01, CleanRL: the initial mean is ≈ 0).
@@ -107,8 +108,15 @@ pub struct Actor {
 impl ActorConfig {
     pub fn init(&self, device: &Device) -> Actor {
         let mut rng = ChaCha8Rng::seed_from_u64(self.init_seed);
-        let mlp =
-            Mlp::new(self.obs_dim, self.action_dim, self.hidden_size, self.hidden_layers, self.output_gain, &mut rng, device);
+        let mlp = Mlp::new(
+            self.obs_dim,
+            self.action_dim,
+            self.hidden_size,
+            self.hidden_layers,
+            self.output_gain,
+            &mut rng,
+            device,
+        );
         let log_std = vec![self.init_log_std as f32; self.action_dim];
         Actor { mlp, log_std: Param::from_data(TensorData::new(log_std, [self.action_dim]), device) }
     }

@@ -3,8 +3,11 @@
 //! section).
 //!
 //! - [`ObsNormalizer`]: per-dimension running mean and variance (Chan et al.'s parallel update of
-//!   Welford's algorithm, batch by batch), `o ↦ clip((o − μ) / √(σ² + 1e-8), ±clip)`. The actor and the
-//!   critic each have their own; the actor's ships with the policy.
+//!   Welford's algorithm, batch by batch), `o ↦ clip((o − μ) / (σ + 0.01), ±clip)`. The actor and the
+//!   critic each have their own; the actor's ships with the policy. The 0.01 floor is rsl_rl's
+//!   `EmpiricalNormalization` (legged_gym): many observations of a humanoid tracking a slow or standing
+//!   reference are almost constant (reference torso height, projected gravity, root velocity), and
+//!   `√(σ² + 1e-8)` (gym's form) would blow their float noise up to unit variance.
 //! - [`RewardScaler`]: divides rewards by the running standard deviation of the discounted return (no
 //!   mean subtraction) and clips them.
 //!
@@ -12,8 +15,11 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Added to the variance before the square root.
+/// Added to the variance before the square root (reward scaling, gym).
 const VAR_EPS: f64 = 1e-8;
+
+/// Added to the standard deviation of observations (rsl_rl `EmpiricalNormalization`).
+pub const OBS_STD_EPS: f64 = 1e-2;
 
 /// Running mean and variance of a vector quantity (f64 accumulators).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -101,7 +107,7 @@ impl ObsNormalizer {
         let clip = self.clip;
         for row in rows.chunks_mut(dim) {
             for ((x, m), v) in row.iter_mut().zip(&self.stats.mean).zip(&self.stats.var) {
-                let z = (f64::from(*x) - m) / (v + VAR_EPS).sqrt();
+                let z = (f64::from(*x) - m) / (v.max(0.0).sqrt() + OBS_STD_EPS);
                 *x = if z.is_finite() { z.clamp(-clip, clip) as f32 } else { 0.0 };
             }
         }

@@ -55,17 +55,19 @@ impl CheckpointPolicy {
         let actor_path = policy_dir.join(ACTOR_FILE);
         let record = checkpoint::load_record(&actor_path)?;
         let a = &config.actor;
-        if a.hidden_size == 0 || a.hidden_size > 8192 || a.hidden_layers > 64 || a.obs_dim > 100_000 || a.action_dim > 1000 {
+        if a.hidden_size == 0
+            || a.hidden_size > 8192
+            || a.hidden_layers > 64
+            || a.obs_dim > 100_000
+            || a.action_dim > 1000
+        {
             return Err(LearnError::CorruptCheckpoint {
                 path: policy_dir.join(CONFIG_FILE),
                 detail: format!("implausible actor network {} × {}", a.hidden_layers, a.hidden_size),
             });
         }
-        let actor = a
-            .init(&device)
-            .try_load_record(record)
-            .map_err(|e| checkpoint::record_error(&actor_path, e))?
-            .valid();
+        let actor =
+            a.init(&device).try_load_record(record).map_err(|e| checkpoint::record_error(&actor_path, e))?.valid();
         let name = checkpoint_id(given);
         Ok(Self { name, dir: policy_dir, config, actor, normalizer, device })
     }
@@ -119,10 +121,7 @@ impl CheckpointPolicy {
     pub fn act_batch(&self, actor_obs: &[f32]) -> Result<Vec<f32>> {
         let d = self.obs_dim();
         if !actor_obs.len().is_multiple_of(d) || actor_obs.is_empty() {
-            return Err(LearnError::Invalid(format!(
-                "observations of {} values are not rows of {d}",
-                actor_obs.len()
-            )));
+            return Err(LearnError::Invalid(format!("observations of {} values are not rows of {d}", actor_obs.len())));
         }
         let n = actor_obs.len() / d;
         let obs = self.normalizer.normalize(actor_obs);

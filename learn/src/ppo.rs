@@ -26,7 +26,7 @@ use crate::error::{LearnError, Result};
 use crate::networks::{ActorConfig, Agent, CriticConfig, HALF_LN_2PI};
 use crate::normalizer::{ObsNormalizer, RewardScaler};
 use crate::rng::{derive_seed, stream};
-use crate::rollout::{EpisodeRecord, TrainEnvs};
+use crate::rollout::{EpisodeRecord, RolloutEnv};
 
 /// Adam's ε (CleanRL sets 1e-5, detail 3).
 const ADAM_EPS: f32 = 1e-5;
@@ -90,7 +90,13 @@ pub struct IterationStats {
 
 impl Ppo {
     /// A fresh learner for environments of the given sizes.
-    pub fn new(config: PpoConfig, actor: &ActorConfig, critic: &CriticConfig, seed: u64, device: &Device) -> Result<Self> {
+    pub fn new(
+        config: PpoConfig,
+        actor: &ActorConfig,
+        critic: &CriticConfig,
+        seed: u64,
+        device: &Device,
+    ) -> Result<Self> {
         config.validate()?;
         let device = device.clone().autodiff();
         let agent = Agent::new(actor, critic, &device);
@@ -101,7 +107,13 @@ impl Ppo {
             reward_scaler: RewardScaler::new(config.num_envs, config.gamma, config.reward_clip),
             action_rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, stream::ACTIONS, 0)),
             minibatch_rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, stream::MINIBATCHES, 0)),
-            buffer: RolloutBuffer::new(config.num_steps, config.num_envs, actor.obs_dim, critic.obs_dim, actor.action_dim),
+            buffer: RolloutBuffer::new(
+                config.num_steps,
+                config.num_envs,
+                actor.obs_dim,
+                critic.obs_dim,
+                actor.action_dim,
+            ),
             agent,
             device,
             config,
@@ -118,7 +130,12 @@ impl Ppo {
     /// One PPO iteration: collect a rollout, compute GAE, update. Returns `None` when `cancel` was raised
     /// during the rollout (nothing is learned from a partial rollout); a cancel during the update ends it
     /// early, like the KL early stop.
-    pub fn iterate(&mut self, envs: &mut TrainEnvs, learning_rate: f64, cancel: &AtomicBool) -> Result<Option<IterationStats>> {
+    pub fn iterate<E: RolloutEnv>(
+        &mut self,
+        envs: &mut E,
+        learning_rate: f64,
+        cancel: &AtomicBool,
+    ) -> Result<Option<IterationStats>> {
         if envs.num_envs() != self.config.num_envs {
             return Err(LearnError::Invalid("environment count differs from the PPO config".into()));
         }
@@ -134,7 +151,7 @@ impl Ppo {
     }
 
     /// (1) Rollout and (2) GAE into the buffer.
-    fn collect_rollout(&mut self, envs: &mut TrainEnvs, cancel: &AtomicBool) -> Result<Option<IterationStats>> {
+    fn collect_rollout<E: RolloutEnv>(&mut self, envs: &mut E, cancel: &AtomicBool) -> Result<Option<IterationStats>> {
         let (n, steps) = (self.config.num_envs, self.config.num_steps);
         let (da, dc, dof) = (envs.actor_dim(), envs.critic_dim(), envs.dof());
         let policy = self.agent.valid(); // inference snapshot, no autodiff
@@ -310,10 +327,6 @@ impl Ppo {
 
         // Diagnostics without gradient: KL estimators (detail 12) and the clip fraction.
         let lr_v = to_vec(logratio.detach())?;
-        if std::env::var("ICTRL_DEBUG_RATIO").is_ok() {
-            let max = lr_v.iter().fold(0.0f32, |m, x| m.max(x.abs()));
-            eprintln!("max |logratio| {max:.2e}");
-        }
         let r_v = to_vec(ratio.clone().detach())?;
         let k = lr_v.len().max(1) as f64;
         let old_approx_kl = lr_v.iter().map(|&l| -f64::from(l)).sum::<f64>() / k;
@@ -449,9 +462,9 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for i in 0..n {
             let mut lp = -2.0 * HALF_LN_2PI; // σ = 1
-            for j in 0..2 {
+            for (j, &mu) in mean.iter().enumerate().take(2) {
                 let eps: f32 = StandardNormal.sample(&mut rng);
-                ppo.buffer.actions[i * 2 + j] = mean[j] + eps;
+                ppo.buffer.actions[i * 2 + j] = mu + eps;
                 lp -= 0.5 * eps * eps;
                 if j == 0 {
                     ppo.buffer.advantages[i] = eps.signum();
@@ -466,13 +479,16 @@ mod tests {
     #[test]
     fn update_moves_the_mean_towards_advantageous_actions_and_the_value_towards_returns() {
         let (mut ppo, before) = tiny(true);
-        let v_before = to_vec(ppo.agent.valid().critic.forward(tensor2(vec![0.0; 4], 1, 4, &Device::flex()))).expect("v");
+        let v_before =
+            to_vec(ppo.agent.valid().critic.forward(tensor2(vec![0.0; 4], 1, 4, &Device::flex()))).expect("v");
         // Adam moves each parameter by about `lr` per step: 8 steps of 1e-2 move the output bias ≈ 0.08.
         let (stats, cancelled) = ppo.update(1e-2, &AtomicBool::new(false)).expect("update");
         assert!(!cancelled);
         assert_eq!(stats.minibatches, 8);
-        let after = to_vec(ppo.agent.valid().actor.forward(tensor2(vec![0.0; 3], 1, 3, &Device::flex()))).expect("mean");
-        let v_after = to_vec(ppo.agent.valid().critic.forward(tensor2(vec![0.0; 4], 1, 4, &Device::flex()))).expect("v");
+        let after =
+            to_vec(ppo.agent.valid().actor.forward(tensor2(vec![0.0; 3], 1, 3, &Device::flex()))).expect("mean");
+        let v_after =
+            to_vec(ppo.agent.valid().critic.forward(tensor2(vec![0.0; 4], 1, 4, &Device::flex()))).expect("v");
         assert!(after[0] > before[0] + 0.04, "mean 0 should rise: {before:?} → {after:?}");
         assert!(v_after[0] > v_before[0] + 0.04, "value should approach 1: {v_before:?} → {v_after:?}");
         assert!(stats.policy_loss < 0.0, "the surrogate improves over the epochs: {stats:?}");
@@ -487,11 +503,84 @@ mod tests {
         let snapshot = to_vec(ppo.agent.valid().actor.forward(tensor2(x.clone(), 2, 3, &plain))).expect("valid");
         let trained = to_vec(ppo.agent.actor.forward(tensor2(x.clone(), 2, 3, &ppo.device))).expect("autodiff");
         let fresh = to_vec(
-            ActorConfig::new(3, 2).with_hidden_size(16).with_hidden_layers(1).init(&plain).forward(tensor2(x, 2, 3, &plain)),
+            ActorConfig::new(3, 2)
+                .with_hidden_size(16)
+                .with_hidden_layers(1)
+                .init(&plain)
+                .forward(tensor2(x, 2, 3, &plain)),
         )
         .expect("fresh");
         assert_eq!(snapshot, trained);
         assert_ne!(snapshot, fresh);
+    }
+
+    /// A toy problem through the full loop (rollout, GAE, update): one-step episodes with reward
+    /// `−Σ (u_j − 1)²`. The policy starts at `μ = 0, σ = 1` (expected reward −4) and must move.
+    struct Toy {
+        n: usize,
+        obs: Vec<f32>,
+    }
+
+    impl RolloutEnv for Toy {
+        fn num_envs(&self) -> usize {
+            self.n
+        }
+        fn actor_dim(&self) -> usize {
+            3
+        }
+        fn critic_dim(&self) -> usize {
+            3
+        }
+        fn dof(&self) -> usize {
+            2
+        }
+        fn actor_obs(&self) -> &[f32] {
+            &self.obs
+        }
+        fn critic_obs(&self) -> &[f32] {
+            &self.obs
+        }
+        fn step(&mut self, actions: &[f32]) -> Result<crate::rollout::StepBatch> {
+            let rewards: Vec<f64> =
+                actions.chunks(2).map(|u| -u.iter().map(|&x| f64::from(x - 1.0).powi(2)).sum::<f64>()).collect();
+            let finished = rewards
+                .iter()
+                .map(|&r| EpisodeRecord {
+                    motion: 0,
+                    start_frame: 0,
+                    episode_return: r,
+                    episode_length: 1,
+                    end: ictrl_sim::env::DoneReason::Fell,
+                    lived: false,
+                    success: false,
+                })
+                .collect();
+            Ok(crate::rollout::StepBatch {
+                ended: vec![true; self.n],
+                final_critic_obs: vec![None; self.n],
+                finished,
+                rewards,
+                terms: RewardTerms::default(),
+            })
+        }
+    }
+
+    #[test]
+    fn ppo_solves_a_toy_problem_through_the_whole_loop() {
+        let cfg = PpoConfig { num_envs: 16, num_steps: 16, learning_rate: 3e-3, ..PpoConfig::default() };
+        let actor = ActorConfig::new(3, 2).with_hidden_size(32).with_hidden_layers(2);
+        let critic = CriticConfig::new(3).with_hidden_size(32).with_hidden_layers(2);
+        let mut ppo = Ppo::new(cfg, &actor, &critic, 1, &Device::flex()).expect("ppo");
+        let mut env = Toy { n: 16, obs: vec![0.5; 48] };
+        let cancel = AtomicBool::new(false);
+        let mut rewards = Vec::new();
+        for _ in 0..40 {
+            rewards.push(ppo.iterate(&mut env, 3e-3, &cancel).expect("iterate").expect("stats").reward_mean);
+        }
+        let first: f64 = rewards[..3].iter().sum::<f64>() / 3.0;
+        let last: f64 = rewards[rewards.len() - 3..].iter().sum::<f64>() / 3.0;
+        assert!(first < -3.0, "starts near −4: {rewards:?}");
+        assert!(last > -1.0, "learns to aim at 1: {rewards:?}");
     }
 
     #[test]

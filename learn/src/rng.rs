@@ -47,7 +47,8 @@ impl RngState {
 
     /// Rebuilds the stream at the saved position.
     pub fn restore(&self) -> Result<ChaCha8Rng, String> {
-        let pos: u128 = self.word_pos.parse().map_err(|e| format!("random stream position '{}': {e}", self.word_pos))?;
+        let pos: u128 =
+            self.word_pos.parse().map_err(|e| format!("random stream position '{}': {e}", self.word_pos))?;
         let mut rng = ChaCha8Rng::from_seed(self.seed);
         rng.set_stream(self.stream);
         rng.set_word_pos(pos);

@@ -55,6 +55,22 @@ pub struct StepBatch {
     pub terms: RewardTerms,
 }
 
+/// What PPO collects rollouts from: vectorised environments that reset themselves. [`TrainEnvs`] is the
+/// real one; tests drive PPO with toy problems through the same interface.
+pub trait RolloutEnv {
+    fn num_envs(&self) -> usize;
+    fn actor_dim(&self) -> usize;
+    fn critic_dim(&self) -> usize;
+    /// Action length per environment.
+    fn dof(&self) -> usize;
+    /// Current actor observations, `[num_envs, actor_dim]` row-major (raw, not normalised).
+    fn actor_obs(&self) -> &[f32];
+    /// Current critic observations, `[num_envs, critic_dim]`.
+    fn critic_obs(&self) -> &[f32];
+    /// Steps every environment with its row of `actions` (`[num_envs, dof]`) and resets finished ones.
+    fn step(&mut self, actions: &[f32]) -> Result<StepBatch>;
+}
+
 /// The vectorised training environments with auto-reset.
 pub struct TrainEnvs {
     envs: VecEnv,
@@ -101,8 +117,10 @@ impl TrainEnvs {
             Some(_) => return Err(LearnError::Invalid("saved environment motions do not fit the run".into())),
             None => (0..num_envs).map(|_| aps.sample()).collect(),
         };
-        let slots =
-            motions.iter().map(|&m| Slot { motion: m, start_frame: 0, episode_return: 0.0, episode_length: 0 }).collect();
+        let slots = motions
+            .iter()
+            .map(|&m| Slot { motion: m, start_frame: 0, episode_return: 0.0, episode_length: 0 })
+            .collect();
         let mut me = Self {
             envs: VecEnv::new(envs),
             tracks,
@@ -121,32 +139,6 @@ impl TrainEnvs {
         Ok(me)
     }
 
-    pub fn num_envs(&self) -> usize {
-        self.slots.len()
-    }
-
-    pub fn actor_dim(&self) -> usize {
-        self.actor_dim
-    }
-
-    pub fn critic_dim(&self) -> usize {
-        self.critic_dim
-    }
-
-    pub fn dof(&self) -> usize {
-        self.dof
-    }
-
-    /// Current actor observations, `[num_envs, actor_dim]` row-major (raw, not normalised).
-    pub fn actor_obs(&self) -> &[f32] {
-        &self.actor_obs
-    }
-
-    /// Current critic observations, `[num_envs, critic_dim]`.
-    pub fn critic_obs(&self) -> &[f32] {
-        &self.critic_obs
-    }
-
     pub fn aps(&self) -> &Aps {
         &self.aps
     }
@@ -161,11 +153,14 @@ impl TrainEnvs {
         self.slots.iter().map(|s| s.motion).collect()
     }
 
-    /// Steps every environment with its row of `actions` (`[num_envs, dof]`), then resets the finished ones.
-    pub fn step(&mut self, actions: &[f32]) -> Result<StepBatch> {
+    fn step_and_reset(&mut self, actions: &[f32]) -> Result<StepBatch> {
         let n = self.num_envs();
         if actions.len() != n * self.dof {
-            return Err(LearnError::Invalid(format!("{} actions for {n} environments of {} joints", actions.len(), self.dof)));
+            return Err(LearnError::Invalid(format!(
+                "{} actions for {n} environments of {} joints",
+                actions.len(),
+                self.dof
+            )));
         }
         let outputs = self.envs.step(actions);
         let mut batch = StepBatch {
@@ -240,5 +235,35 @@ impl TrainEnvs {
             }
         }
         Ok(())
+    }
+}
+
+impl RolloutEnv for TrainEnvs {
+    fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    fn actor_dim(&self) -> usize {
+        self.actor_dim
+    }
+
+    fn critic_dim(&self) -> usize {
+        self.critic_dim
+    }
+
+    fn dof(&self) -> usize {
+        self.dof
+    }
+
+    fn actor_obs(&self) -> &[f32] {
+        &self.actor_obs
+    }
+
+    fn critic_obs(&self) -> &[f32] {
+        &self.critic_obs
+    }
+
+    fn step(&mut self, actions: &[f32]) -> Result<StepBatch> {
+        self.step_and_reset(actions)
     }
 }

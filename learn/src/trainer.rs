@@ -58,6 +58,7 @@ pub struct IterationLog {
     /// `losses/grad_norm`, `reward/<term>` (mean per step) and `reward/total`, `train/living_rate` and
     /// `train/success_rate` (over episodes finished in the iteration), `train/episodes`,
     /// `aps/completions`, `aps/mean_priority`, `aps/mean_start_frac`, `perf/rollout_s` (of which `perf/env_s` and `perf/inference_s`), `perf/learner_s`,
+    /// `perf/learner_ms_per_minibatch`,
     /// `perf/iteration_SPS`.
     pub metrics: BTreeMap<String, f64>,
     /// The scheduler's state (`[{motion, frames, N, P, S}]`).
@@ -129,6 +130,9 @@ pub fn train(
     // Fresh run or resume.
     let existing = checkpoint::read_latest(out_dir)?;
     let (run_config, mut ppo, aps, mut state) = if resume {
+        if existing.is_none() {
+            return Err(LearnError::Invalid(format!("cannot resume: {} holds no checkpoint", out_dir.display())));
+        }
         let ckpt = checkpoint::load(out_dir)?;
         let saved = &ckpt.config;
         if saved.robot != config.robot {
@@ -339,6 +343,7 @@ fn iteration_log(
     put("perf/env_s", stats.env_s);
     put("perf/inference_s", stats.inference_s);
     put("perf/learner_s", stats.learner_s);
+    put("perf/learner_ms_per_minibatch", 1e3 * stats.learner_s / u.minibatches.max(1) as f64);
     put("perf/iteration_SPS", stats.env_steps as f64 / (stats.rollout_s + stats.learner_s).max(1e-9));
     IterationLog {
         iteration: state.iteration,
@@ -395,8 +400,6 @@ pub fn read_metrics(run_dir: &Path) -> Result<Vec<MetricsLine>> {
     let text = fs::read_to_string(&path).map_err(LearnError::io(format!("reading {}", path.display())))?;
     text.lines()
         .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            serde_json::from_str::<MetricsLine>(l).map_err(|e| checkpoint::record_error(&path, e))
-        })
+        .map(|l| serde_json::from_str::<MetricsLine>(l).map_err(|e| checkpoint::record_error(&path, e)))
         .collect()
 }

@@ -1,0 +1,183 @@
+//! Checkpoints round-trip bit-exactly (weights, optimizer, normalisers, APS, random streams): a learner
+//! restored from disk takes the same next iteration as the original, to the last bit. Broken or foreign
+//! checkpoints give clear errors.
+
+mod common;
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::prelude::*;
+use common::{quick_config, robot, standing, template, tmpdir};
+use ictrl_learn::checkpoint::{self, CHECKPOINT_FORMAT, TrainState};
+use ictrl_learn::rng::RngState;
+use ictrl_learn::{Aps, CheckpointPolicy, EvalOptions, LearnError, Ppo, TrainEnvs, evaluate_checkpoint, train};
+use ictrl_sim::env::{ObsLayout, Track};
+
+/// Every float parameter of a module, in visiting order.
+fn weights<M: Module>(m: &M) -> Vec<Vec<f32>> {
+    struct Collect(Vec<Vec<f32>>);
+    impl ModuleVisitor for Collect {
+        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            self.0.push(p.val().into_data().try_into_vec::<f32>().expect("f32"));
+        }
+    }
+    let mut c = Collect(Vec::new());
+    m.visit(&mut c);
+    c.0
+}
+
+fn motions(tracks: &[Arc<Track>]) -> Vec<(String, usize)> {
+    tracks.iter().map(|t| (t.motion.clone(), t.len())).collect()
+}
+
+#[test]
+fn a_restored_learner_continues_bit_exactly() {
+    let bruce = robot("bruce");
+    let tpl = template("bruce");
+    let tracks = vec![standing(&bruce, 50, "a"), standing(&bruce, 80, "b")];
+    let mut config = quick_config("bruce", 2);
+    config.motions = vec!["a".into(), "b".into()];
+    let dof = bruce.dof();
+    let actor = config.actor_config(ObsLayout::actor(dof).size(), dof);
+    let critic = config.critic_config(ObsLayout::critic(dof).size());
+    let device = Device::flex();
+    let cancel = AtomicBool::new(false);
+
+    let mut ppo = Ppo::new(config.ppo.clone(), &actor, &critic, config.seed, &device).expect("ppo");
+    let aps = Aps::new(&motions(&tracks), config.aps.clone(), 11).expect("aps");
+    let mut envs =
+        TrainEnvs::new(tpl.clone(), &config.env, tracks.clone(), aps, 8, config.seed, 0, None).expect("envs");
+    for _ in 0..2 {
+        ppo.iterate(&mut envs, 3e-4, &cancel).expect("iterate").expect("not cancelled");
+    }
+    let state = TrainState {
+        format: CHECKPOINT_FORMAT,
+        iteration: 2,
+        global_step: 256,
+        elapsed_s: 1.5,
+        episodes_started: envs.episodes_started(),
+        env_motions: envs.env_motions(),
+        actor_norm: ppo.actor_norm.clone(),
+        critic_norm: ppo.critic_norm.clone(),
+        reward_scaler: ppo.reward_scaler.clone(),
+        aps: envs.aps().state(),
+        action_rng: RngState::capture(&ppo.action_rng),
+        minibatch_rng: RngState::capture(&ppo.minibatch_rng),
+    };
+    let out = tmpdir("roundtrip");
+    let joints: Vec<String> = bruce.model.joints.iter().map(|j| j.name.clone()).collect();
+    let dir = checkpoint::save(&out, &config, &ppo, &state, joints).expect("save");
+    assert!(dir.join("policy").join("actor.bpk").is_file());
+
+    let loaded = checkpoint::load(&out).expect("load");
+    assert_eq!(loaded.dir, dir);
+    assert_eq!(loaded.config, config);
+    assert_eq!(loaded.state, state, "normalisers, APS and random streams read back bit-exactly");
+    let mut restored = checkpoint::restore_ppo(&loaded, &actor, &critic, &device).expect("restore");
+    assert_eq!(weights(&restored.agent), weights(&ppo.agent), "weights read back bit-exactly");
+    assert_eq!(restored.actor_norm, ppo.actor_norm);
+    assert_eq!(restored.critic_norm, ppo.critic_norm);
+    assert_eq!(restored.reward_scaler, ppo.reward_scaler);
+
+    // The same next iteration from both, on identical fresh environments: identical to the bit, which
+    // also covers the Adam moments and the positions of the random streams.
+    let fresh_envs = |aps_state| {
+        let aps = Aps::from_state(aps_state, &motions(&tracks)).expect("aps");
+        TrainEnvs::new(
+            tpl.clone(),
+            &config.env,
+            tracks.clone(),
+            aps,
+            8,
+            config.seed,
+            state.episodes_started,
+            Some(&state.env_motions),
+        )
+        .expect("envs")
+    };
+    let mut envs_a = fresh_envs(state.aps.clone());
+    let mut envs_b = fresh_envs(loaded.state.aps.clone());
+    let a = ppo.iterate(&mut envs_a, 3e-4, &cancel).expect("iterate").expect("a");
+    let b = restored.iterate(&mut envs_b, 3e-4, &cancel).expect("iterate").expect("b");
+    assert_eq!(a.update, b.update);
+    assert_eq!(a.reward_mean.to_bits(), b.reward_mean.to_bits());
+    assert_eq!(weights(&restored.agent), weights(&ppo.agent));
+    assert_eq!(envs_a.aps().state(), envs_b.aps().state());
+
+    // The inference export holds the same actor and normaliser.
+    let policy = CheckpointPolicy::load(&dir).expect("policy");
+    assert_eq!(policy.config().actor, actor);
+    assert_eq!(policy.config().iteration, 2);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn broken_missing_and_foreign_checkpoints_give_clear_errors() {
+    let bruce = robot("bruce");
+    let out = tmpdir("broken");
+    train(
+        quick_config("bruce", 1),
+        vec![standing(&bruce, 40, "stand")],
+        &out,
+        false,
+        Arc::new(AtomicBool::new(false)),
+        |_| {},
+    )
+    .expect("train");
+    let ckpt = checkpoint::latest_dir(&out).expect("latest").expect("some");
+    let policy_dir = ckpt.join("policy");
+
+    let err = CheckpointPolicy::load(out.join("nope")).expect_err("missing");
+    assert!(matches!(err, LearnError::MissingCheckpoint { .. }), "{err}");
+    assert!(err.to_string().contains("no such directory"), "{err}");
+    let err = CheckpointPolicy::load(bruce.urdf_dir()).expect_err("not a checkpoint");
+    assert!(err.to_string().contains("not a run, checkpoint or policy directory"), "{err}");
+
+    // Wrong robot.
+    let policy = CheckpointPolicy::load(&out).expect("policy");
+    let err = policy.check_robot("g1", robot("g1").dof()).expect_err("g1");
+    assert!(err.to_string().contains("trained for bruce, not g1"), "{err}");
+    let g1 = robot("g1");
+    let err = evaluate_checkpoint(&out, &[standing(&g1, 30, "g1-stand")], &EvalOptions::default(), None)
+        .expect_err("g1 track");
+    assert!(err.to_string().contains("g1"), "{err}");
+
+    // Corrupt files, each in a copy of the policy directory.
+    let copy = |name: &str| {
+        let dst = out.join(name);
+        std::fs::create_dir_all(&dst).expect("mkdir");
+        for f in ["config.json", "actor.bpk", "normalizer.json"] {
+            std::fs::copy(policy_dir.join(f), dst.join(f)).expect("copy");
+        }
+        dst
+    };
+    let d = copy("garbage-actor");
+    std::fs::write(d.join("actor.bpk"), b"definitely not burnpack").expect("write");
+    let err = CheckpointPolicy::load(&d).expect_err("garbage actor");
+    assert!(matches!(err, LearnError::CorruptCheckpoint { .. }), "{err}");
+    assert!(err.to_string().contains("actor.bpk"), "{err}");
+
+    let d = copy("truncated-actor");
+    let bytes = std::fs::read(d.join("actor.bpk")).expect("read");
+    std::fs::write(d.join("actor.bpk"), &bytes[..bytes.len() / 2]).expect("write");
+    let err = CheckpointPolicy::load(&d).expect_err("truncated actor");
+    assert!(matches!(err, LearnError::CorruptCheckpoint { .. }), "{err}");
+
+    let d = copy("bad-config");
+    std::fs::write(d.join("config.json"), "{\"format\": 1, \"robot\": ").expect("write");
+    let err = CheckpointPolicy::load(&d).expect_err("bad config");
+    assert!(err.to_string().contains("config.json") && err.to_string().contains("corrupt"), "{err}");
+
+    let d = copy("no-normalizer");
+    std::fs::remove_file(d.join("normalizer.json")).expect("rm");
+    let err = CheckpointPolicy::load(&d).expect_err("missing normaliser");
+    assert!(err.to_string().contains("normalizer.json") && err.to_string().contains("missing"), "{err}");
+
+    // latest.json naming a checkpoint that is gone.
+    std::fs::remove_dir_all(&ckpt).expect("rm");
+    let err = CheckpointPolicy::load(&out).expect_err("dangling latest");
+    assert!(err.to_string().contains("does not exist"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}

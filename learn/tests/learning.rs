@@ -1,0 +1,59 @@
+//! PPO measurably improves the return on real BRUCE physics within seconds.
+//!
+//! The problem is chosen so that seconds suffice: every episode is one control step from BRUCE's
+//! standing reference state (a 2-frame reference, randomization off), so the return is that step's
+//! tracking reward and `γ = 0` makes the advantage `r − V(s)` of a single, repeated start state — a
+//! contextual bandit on the real environment, rollout, normaliser, GAE and update code. The initial
+//! policy (`σ = 1`, residual `δ ⊙ tanh(u)`) jerks the joints; PPO learns to jerk less.
+//!
+//! Why not standing for seconds: BRUCE falls within 0.6 s under `σ = 1` residuals (any `σ > 0.1` at the
+//! paper's δ), and 60k environment steps of PPO on that task (≈ 2 minutes here) do not change the return
+//! measurably: shrinking `σ` by ~20× is thousands of Adam steps away. See the crate report.
+//!
+//! Measured (seed 3, dev profile, ≈ 30 s on the loaded 2-core machine): mean episode return 1.205 → 1.381
+//! over 12 iterations of 1,024 episodes, rising almost every iteration, while the policy entropy fell
+//! 22.5 → 16.3 (first two vs last two iterations: +0.147). The test asserts +0.06.
+
+mod common;
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use common::{robot, standing, tmpdir};
+use ictrl_learn::{Budget, NetworkConfig, TrainConfig, read_metrics, train};
+use ictrl_sim::env::Randomization;
+
+#[test]
+fn ppo_improves_the_return_on_real_physics() {
+    let bruce = robot("bruce");
+    let mut config = TrainConfig::new("bruce");
+    config.seed = 3;
+    config.env.randomization = Randomization::OFF;
+    // σ = 1 (CleanRL's initial policy, not the project default), a small network.
+    config.network = NetworkConfig::new().with_hidden_size(64).with_hidden_layers(2).with_init_log_std(0.0);
+    config.ppo.num_envs = 32;
+    config.ppo.num_steps = 32;
+    config.ppo.learning_rate = 1e-2;
+    config.ppo.gamma = 0.0;
+    config.ppo.gae_lambda = 0.0;
+    config.ppo.norm_reward = false;
+    let iterations = 12;
+    config.budget = Budget::steps(iterations * 32 * 32);
+    config.checkpoint_every = 1000;
+
+    let out = tmpdir("learning");
+    let summary =
+        train(config, vec![standing(&bruce, 2, "one-step")], &out, false, Arc::new(AtomicBool::new(false)), |_| {})
+            .expect("train");
+    assert_eq!(summary.iterations, iterations);
+    let lines = read_metrics(&out).expect("metrics");
+    let ret: Vec<f64> = lines.iter().map(|l| l.metrics["charts/episodic_return"]).collect();
+    let entropy: Vec<f64> = lines.iter().map(|l| l.metrics["losses/entropy"]).collect();
+    let first = (ret[0] + ret[1]) / 2.0;
+    let last = (ret[ret.len() - 2] + ret[ret.len() - 1]) / 2.0;
+    eprintln!("episodic return per iteration: {ret:.3?}\nentropy: {entropy:.2?}\nmargin {:.3}", last - first);
+    assert!(last - first > 0.06, "return should rise clearly: {ret:?}");
+    assert!(entropy[entropy.len() - 1] < entropy[0] - 1.0, "exploration noise should shrink: {entropy:?}");
+    assert!(lines.iter().all(|l| l.metrics["train/living_rate"] == 1.0));
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -1,0 +1,246 @@
+//! The training loop on the real BRUCE robot with real physics: a smoke run, resume, cancel and the
+//! errors bad options give.
+
+mod common;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use common::{quick_config, robot, standing, tmpdir};
+use ictrl_learn::checkpoint::{self, LATEST_FILE};
+use ictrl_learn::{Budget, CheckpointPolicy, StopReason, read_metrics, train};
+use ictrl_sim::env::{ObsLayout, Policy, RewardTerms};
+
+fn no_cancel() -> Arc<AtomicBool> {
+    Arc::new(AtomicBool::new(false))
+}
+
+#[test]
+fn smoke_two_iterations_log_every_metric_and_write_a_loadable_checkpoint() {
+    let bruce = robot("bruce");
+    let out = tmpdir("smoke");
+    let mut logs = Vec::new();
+    let summary = train(quick_config("bruce", 2), vec![standing(&bruce, 12, "stand")], &out, false, no_cancel(), |l| {
+        logs.push(l.clone())
+    })
+    .expect("train");
+    assert_eq!(summary.stop, StopReason::Budget);
+    assert_eq!(summary.iterations, 2);
+    assert_eq!(summary.global_step, 2 * 8 * 16);
+    assert!(summary.sps > 0.0);
+    assert_eq!(logs.len(), 2);
+    assert_eq!(logs[1].global_step, 256);
+    assert_eq!(logs[0].aps.len(), 1);
+    assert!(logs.iter().all(|l| l.checkpoint.is_some()), "checkpoint_every = 1");
+
+    let lines = read_metrics(&out).expect("metrics");
+    assert_eq!(lines.iter().map(|l| l.iteration).collect::<Vec<_>>(), vec![1, 2]);
+    let m = &lines[1].metrics;
+    for key in [
+        "charts/SPS",
+        "charts/learning_rate",
+        "losses/policy_loss",
+        "losses/value_loss",
+        "losses/entropy",
+        "losses/approx_kl",
+        "losses/clipfrac",
+        "losses/explained_variance",
+        "reward/total",
+        "train/episodes",
+        "aps/completions",
+        "perf/rollout_s",
+        "perf/learner_s",
+    ] {
+        let v = m.get(key).unwrap_or_else(|| panic!("metric {key} missing: {m:?}"));
+        assert!(v.is_finite(), "{key} = {v}");
+    }
+    for name in RewardTerms::NAMES {
+        assert!(m.contains_key(&format!("reward/{name}")), "reward/{name} missing");
+    }
+    // 12-frame clips end every 11 steps: episodes finished and were logged.
+    let finished: f64 = lines.iter().map(|l| l.metrics["train/episodes"]).sum();
+    assert!(finished > 0.0);
+    assert!(lines.iter().any(|l| l.metrics.contains_key("charts/episodic_return")));
+
+    let info = checkpoint::describe(&out).expect("describe");
+    assert_eq!((info.robot.as_str(), info.iteration, info.global_step), ("bruce", 2, 256));
+    assert_eq!(info.motions, vec!["stand".to_string()]);
+
+    // The inference export loads and acts like a Policy.
+    let mut policy = CheckpointPolicy::load(&out).expect("policy");
+    assert_eq!(policy.robot(), "bruce");
+    assert_eq!(policy.config().iteration, 2);
+    policy.check_robot("bruce", bruce.dof()).expect("fits bruce");
+    let u = policy.act(&vec![0.0; ObsLayout::actor(bruce.dof()).size()]);
+    assert_eq!(u.len(), bruce.dof());
+    assert!(u.iter().all(|x| x.is_finite()));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_minutes_budget_stops_after_the_iteration_that_crosses_it() {
+    let bruce = robot("bruce");
+    let out = tmpdir("minutes");
+    let mut config = quick_config("bruce", 1);
+    config.budget = Budget::minutes(1e-4); // 6 ms: less than one iteration
+    let summary = train(config, vec![standing(&bruce, 30, "stand")], &out, false, no_cancel(), |_| {}).expect("train");
+    assert_eq!((summary.stop, summary.iterations), (StopReason::Budget, 1));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn resume_continues_steps_metrics_and_the_scheduler() {
+    let bruce = robot("bruce");
+    let tracks = || vec![standing(&bruce, 40, "short"), standing(&bruce, 90, "long")];
+    let out = tmpdir("resume");
+    let first = train(quick_config("bruce", 3), tracks(), &out, false, no_cancel(), |_| {}).expect("first call");
+    assert_eq!(first.global_step, 3 * 128);
+    let saved = checkpoint::load(&out).expect("checkpoint");
+    assert_eq!(saved.state.iteration, 3);
+    assert_eq!(saved.state.global_step, 384);
+
+    // Resuming with the same budget does nothing.
+    let again =
+        train(quick_config("bruce", 3), tracks(), &out, true, no_cancel(), |_| panic!("no iteration")).expect("noop");
+    assert_eq!((again.iterations, again.global_step), (3, 384));
+
+    // Resuming with a larger budget continues the counters and the APS state.
+    let mut logs = Vec::new();
+    let second =
+        train(quick_config("bruce", 5), tracks(), &out, true, no_cancel(), |l| logs.push(l.clone())).expect("resume");
+    assert_eq!(second.iterations, 5);
+    assert_eq!(second.global_step, 5 * 128);
+    assert_eq!(logs.first().map(|l| (l.iteration, l.global_step)), Some((4, 512)));
+    for (before, after) in saved.state.aps.motions.iter().zip(&logs[0].aps) {
+        assert_eq!(before.motion, after.motion);
+        assert!(after.completions >= before.completions, "N never goes back: {before:?} → {after:?}");
+        assert!(after.start_frame <= before.start_frame || after.completions > before.completions);
+    }
+    let lines = read_metrics(&out).expect("metrics");
+    assert_eq!(lines.iter().map(|l| l.iteration).collect::<Vec<_>>(), vec![1, 2, 3, 4, 5]);
+    let resumed = checkpoint::load(&out).expect("checkpoint");
+    assert!(resumed.state.episodes_started > saved.state.episodes_started);
+    assert!(resumed.state.elapsed_s > saved.state.elapsed_s);
+    // Only the newest `keep_checkpoints` (2) complete checkpoints remain, and no staging leftovers.
+    let mut dirs: Vec<String> = std::fs::read_dir(&out)
+        .expect("dir")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with("ckpt-"))
+        .collect();
+    dirs.sort();
+    assert_eq!(dirs, vec!["ckpt-00000004", "ckpt-00000005"]);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn cancel_stops_within_an_iteration_and_keeps_a_checkpoint() {
+    let bruce = robot("bruce");
+    let out = tmpdir("cancel");
+    let cancel = no_cancel();
+    let flag = cancel.clone();
+    let mut config = quick_config("bruce", 1000);
+    config.checkpoint_every = 100;
+    let summary = train(config, vec![standing(&bruce, 120, "stand")], &out, false, cancel, |l| {
+        if l.iteration == 2 {
+            flag.store(true, Ordering::Relaxed);
+        }
+    })
+    .expect("train");
+    assert_eq!(summary.stop, StopReason::Cancelled);
+    assert_eq!(summary.iterations, 2);
+    let latest = checkpoint::read_latest(&out).expect("latest").expect("a checkpoint");
+    assert_eq!(latest.iteration, 2);
+    assert_eq!(summary.checkpoint, Some(out.join(&latest.checkpoint)));
+
+    // Raised before the first iteration: no training, but still a (untrained) checkpoint to resume from.
+    let out0 = tmpdir("cancel0");
+    let summary = train(
+        quick_config("bruce", 10),
+        vec![standing(&bruce, 60, "stand")],
+        &out0,
+        false,
+        Arc::new(AtomicBool::new(true)),
+        |_| {},
+    )
+    .expect("train");
+    assert_eq!((summary.stop, summary.iterations), (StopReason::Cancelled, 0));
+    assert!(out0.join(LATEST_FILE).is_file());
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&out0);
+}
+
+/// Runs `train` expecting an error whose message contains every word of `words`.
+fn expect_error(
+    config: ictrl_learn::TrainConfig,
+    tracks: Vec<Arc<ictrl_sim::env::Track>>,
+    resume: bool,
+    words: &[&str],
+) {
+    let out = tmpdir(&format!("bad-{}", words.join("-").replace(' ', "_")));
+    let err = train(config, tracks, &out, resume, no_cancel(), |_| {}).expect_err("should fail");
+    let msg = err.to_string();
+    for w in words {
+        assert!(msg.contains(w), "error '{msg}' should mention '{w}'");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bad_options_give_clear_errors() {
+    let bruce = robot("bruce");
+    let g1 = robot("g1");
+    let track = || vec![standing(&bruce, 30, "stand")];
+
+    let mut c = quick_config("bruce", 1);
+    c.env.delta.legs_deg = -5.0;
+    expect_error(c, track(), false, &["delta", "legs"]);
+
+    let mut c = quick_config("bruce", 1);
+    c.env.delta.arms_deg = f64::NAN;
+    expect_error(c, track(), false, &["delta", "arms"]);
+
+    let mut c = quick_config("bruce", 1);
+    c.ppo.learning_rate = f64::NAN;
+    expect_error(c, track(), false, &["learning_rate"]);
+
+    let mut c = quick_config("bruce", 1);
+    c.ppo.num_envs = 0;
+    expect_error(c, track(), false, &["num_envs"]);
+
+    let mut c = quick_config("bruce", 1);
+    c.ppo.num_minibatches = 10_000;
+    expect_error(c, track(), false, &["num_minibatches"]);
+
+    let mut c = quick_config("bruce", 1);
+    c.budget = Budget::default();
+    expect_error(c, track(), false, &["budget"]);
+
+    let mut c = quick_config("bruce", 1);
+    c.budget = Budget::minutes(-1.0);
+    expect_error(c, track(), false, &["minutes"]);
+
+    expect_error(quick_config("bruce", 1), Vec::new(), false, &["track list is empty"]);
+    expect_error(quick_config("bruce", 1), vec![standing(&g1, 30, "g1-stand")], false, &["g1-stand", "g1", "bruce"]);
+    expect_error(quick_config("nao", 1), vec![standing(&bruce, 30, "stand")], false, &["bruce", "nao"]);
+
+    let mut nao = (*standing(&bruce, 30, "stand")).clone();
+    nao.robot = "nao".into();
+    expect_error(quick_config("nao", 1), vec![Arc::new(nao)], false, &["unknown robot", "nao"]);
+
+    let mut c = quick_config("bruce", 1);
+    c.motions = vec!["walk".into()];
+    expect_error(c, track(), false, &["walk", "stand"]);
+
+    expect_error(quick_config("bruce", 1), track(), true, &["no checkpoint"]);
+
+    // A second fresh run into a run directory is refused; resuming it with other motions too.
+    let out = tmpdir("occupied");
+    train(quick_config("bruce", 1), track(), &out, false, no_cancel(), |_| {}).expect("first run");
+    let err = train(quick_config("bruce", 1), track(), &out, false, no_cancel(), |_| {}).expect_err("occupied");
+    assert!(err.to_string().contains("already holds a run"), "{err}");
+    let err = train(quick_config("bruce", 2), vec![standing(&bruce, 30, "other")], &out, true, no_cancel(), |_| {})
+        .expect_err("other motions");
+    assert!(err.to_string().contains("other"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}
