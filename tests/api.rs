@@ -4,8 +4,8 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::Server;
-use serde_json::{Value, json};
+use common::{Server, next_json, rrd_entity_paths};
+use serde_json::json;
 use tungstenite::Message;
 
 #[test]
@@ -96,16 +96,6 @@ fn bad_inputs_get_documented_errors_and_the_server_keeps_serving() {
     assert_eq!(code, 200, "still serving");
 }
 
-fn next_json(ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>) -> Value {
-    loop {
-        match ws.read().expect("websocket read") {
-            Message::Text(t) => return serde_json::from_str(&t).expect("json message"),
-            Message::Close(_) => panic!("socket closed"),
-            _ => {}
-        }
-    }
-}
-
 #[test]
 fn rollout_streams_frames_takes_live_delta_and_records() {
     let s = Server::start(&[]);
@@ -165,6 +155,11 @@ fn rollout_streams_frames_takes_live_delta_and_records() {
         std::thread::sleep(Duration::from_millis(200));
     };
     assert!(rrd.starts_with(b"RRF2"), "rerun file magic");
+    let entities = rrd_entity_paths(&rrd).expect("a decodable rerun recording");
+    for e in ["/reference/links/base_link", "/executed/links/base_link", "/reference/skeleton", "/executed/skeleton",
+              "/human/skeleton", "/scalars/reward/joint", "/scalars/errors/root_pos_dist_m"] {
+        assert!(entities.contains(e), "recording has {e}; it has {entities:?}");
+    }
     let (code, status) = s.get(&format!("/api/rollouts/{id}"));
     assert_eq!(code, 200);
     assert_eq!(status["status"]["state"], "done");

@@ -21,6 +21,9 @@ pub enum LearnError {
     /// A checkpoint for another robot or observation layout than the one asked for.
     #[error("checkpoint {path} does not fit: {detail}")]
     Mismatch { path: PathBuf, detail: String },
+    /// The caller's cancel flag stopped the work.
+    #[error("cancelled")]
+    Cancelled,
     #[error("{context}: {source}")]
     Io {
         context: String,

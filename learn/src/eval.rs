@@ -8,6 +8,7 @@
 
 use std::path::Path;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use ictrl_robots::{DataDir, Robot};
 use ictrl_sim::env::{EnvConfig, ImitationEnv, MetricsSummary, Policy, RolloutReport, Track, ZeroPolicy};
@@ -82,6 +83,23 @@ pub struct EvalReport {
     pub levels: Vec<NoiseLevelEval>,
 }
 
+/// A running evaluation's cancel flag and progress, shared with the thread that watches it (the server's
+/// jobs). `done` counts finished episodes out of `total` (set when the evaluation starts).
+#[derive(Debug, Default)]
+pub struct EvalControl {
+    pub cancel: AtomicBool,
+    pub done: AtomicUsize,
+    pub total: AtomicUsize,
+}
+
+impl EvalControl {
+    /// Finished fraction in `[0, 1]` (0 before the evaluation starts).
+    pub fn progress(&self) -> f64 {
+        let total = self.total.load(Ordering::Relaxed);
+        if total == 0 { 0.0 } else { self.done.load(Ordering::Relaxed) as f64 / total as f64 }
+    }
+}
+
 /// Evaluates `policy` on `tracks` (all for `template`'s robot).
 pub fn evaluate<P: Policy + Clone + Sync>(
     policy: &P,
@@ -89,18 +107,37 @@ pub fn evaluate<P: Policy + Clone + Sync>(
     tracks: &[Arc<Track>],
     options: &EvalOptions,
 ) -> Result<EvalReport> {
+    evaluate_with(policy, template, tracks, options, &EvalControl::default())
+}
+
+/// [`evaluate`] with a cancel flag (checked before every episode; a cancelled evaluation returns
+/// [`LearnError::Cancelled`]) and a progress counter.
+pub fn evaluate_with<P: Policy + Clone + Sync>(
+    policy: &P,
+    template: &Arc<RobotTemplate>,
+    tracks: &[Arc<Track>],
+    options: &EvalOptions,
+    control: &EvalControl,
+) -> Result<EvalReport> {
     options.validate()?;
     check_tracks(template.robot.name(), tracks)?;
     let (levels, motions, episodes) = (options.noise_deg.len(), tracks.len(), options.episodes);
     let jobs: Vec<(usize, usize, usize)> =
         (0..levels).flat_map(|l| (0..motions).flat_map(move |m| (0..episodes).map(move |e| (l, m, e)))).collect();
+    control.done.store(0, Ordering::Relaxed);
+    control.total.store(jobs.len(), Ordering::Relaxed);
     let reports: Vec<RolloutReport> = jobs
         .par_iter()
         .map(|&(l, m, e)| {
+            if control.cancel.load(Ordering::Relaxed) {
+                return Err(LearnError::Cancelled);
+            }
             let env = EnvConfig { eval_noise_deg: options.noise_deg[l], ..options.env.clone() };
             let index = ((l * motions + m) * episodes + e) as u64;
             let seed = derive_seed(options.seed, stream::EVAL, index);
-            run_episode(policy.clone(), template, &env, &tracks[m], seed)
+            let report = run_episode(policy.clone(), template, &env, &tracks[m], seed);
+            control.done.fetch_add(1, Ordering::Relaxed);
+            report
         })
         .collect::<Result<_>>()?;
     let mut out = Vec::with_capacity(levels);

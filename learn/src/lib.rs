@@ -48,7 +48,10 @@ pub use bench::{BENCH_BATCH, PolicyBench, bench_policy, bench_policy_with};
 pub use checkpoint::{CheckpointInfo, LoadedCheckpoint, PolicyConfig, TrainState};
 pub use config::{Budget, NetworkConfig, PpoConfig, TrainConfig};
 pub use error::{LearnError, Result};
-pub use eval::{EvalOptions, EvalReport, MotionEval, NoiseLevelEval, evaluate, evaluate_checkpoint, evaluate_zero};
+pub use eval::{
+    EvalControl, EvalOptions, EvalReport, MotionEval, NoiseLevelEval, evaluate, evaluate_checkpoint, evaluate_with,
+    evaluate_zero,
+};
 pub use networks::{Actor, ActorConfig, Agent, Critic, CriticConfig};
 pub use normalizer::{ObsNormalizer, RewardScaler, RunningMeanStd};
 pub use policy::CheckpointPolicy;

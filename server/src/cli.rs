@@ -77,9 +77,9 @@ pub struct ServeArgs {
     /// Folder for rollout recordings (default: a temporary folder).
     #[arg(long)]
     pub recordings: Option<PathBuf>,
-    /// Also stream rollouts live to a rerun viewer over gRPC.
-    #[arg(long)]
-    pub rerun_grpc: bool,
+    /// Also stream every rollout live to a rerun viewer over gRPC (default URL: a local `rerun`).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = crate::recording::DEFAULT_GRPC_URL)]
+    pub rerun_grpc: Option<String>,
 }
 
 impl Default for ServeArgs {
@@ -89,7 +89,7 @@ impl Default for ServeArgs {
             checkpoints: None,
             web: None,
             recordings: None,
-            rerun_grpc: false,
+            rerun_grpc: None,
         }
     }
 }

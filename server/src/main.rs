@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 mod api;
+mod jobs;
 mod recording;
 mod policies;
 mod references;

@@ -7,6 +7,7 @@
 //! (policy step) and `time` (seconds).
 
 use std::path::Path;
+use std::sync::OnceLock;
 
 use anyhow::{Context, Result};
 use ictrl_robots::Robot;
@@ -25,6 +26,28 @@ pub struct Recorder {
 /// Where a recording goes.
 pub enum Sink<'a> {
     File(&'a Path),
+    /// A rerun viewer's gRPC proxy, e.g. [`DEFAULT_GRPC_URL`] (what `rerun` listens on by default).
+    Grpc(&'a str),
+}
+
+/// The gRPC address of a local rerun viewer started with `rerun`.
+pub const DEFAULT_GRPC_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
+
+static LIVE_GRPC: OnceLock<String> = OnceLock::new();
+
+/// Makes every rollout also stream live to the rerun viewer at `url` (`ictrl serve --rerun-grpc`).
+pub fn enable_live_grpc(url: &str) -> Result<()> {
+    if !url.starts_with("rerun+http://") && !url.starts_with("rerun+https://") {
+        anyhow::bail!("--rerun-grpc expects a URL like {DEFAULT_GRPC_URL}, got '{url}'");
+    }
+    let _ = LIVE_GRPC.set(url.to_string());
+    tracing::info!("rollouts stream live to the rerun viewer at {url}");
+    Ok(())
+}
+
+/// The live viewer rollouts stream to, if `--rerun-grpc` was given.
+pub fn live_grpc_url() -> Option<&'static str> {
+    LIVE_GRPC.get().map(String::as_str)
 }
 
 impl Recorder {
@@ -35,6 +58,10 @@ impl Recorder {
                 .recording_name(title)
                 .save(path)
                 .with_context(|| format!("creating {}", path.display()))?,
+            Sink::Grpc(url) => rerun::RecordingStreamBuilder::new("ictrl")
+                .recording_name(title)
+                .connect_grpc_opts(url)
+                .with_context(|| format!("connecting to the rerun viewer at {url}"))?,
         };
         let model = &robot.model;
         let urdf_dir = robot.urdf_dir();

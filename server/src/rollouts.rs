@@ -197,15 +197,27 @@ impl Session {
         let spec = self.spec.lock().map_err(|_| anyhow::anyhow!("poisoned"))?.clone();
         let track = inputs.track.clone();
         let robot = inputs.robot.clone();
+        let title = format!("{} {} {}", spec.robot, spec.motion, spec.policy);
+        // The `.rrd` file holds the first episode; a live viewer (`--rerun-grpc`) gets every episode.
         let mut recorder = if spec.record {
             let path = self.recording_dir.join(format!("{}.rrd", self.id));
-            let r = Recorder::new(&robot, Sink::File(&path), &format!("{} {} {}", spec.robot, spec.motion, spec.policy))?;
+            let r = Recorder::new(&robot, Sink::File(&path), &title)?;
             *self.recording_path.lock().map_err(|_| anyhow::anyhow!("poisoned"))? = Some(path);
             self.set_status(|s| s.recording = true);
             Some(r)
         } else {
             None
         };
+        let open_live = || {
+            crate::recording::live_grpc_url().and_then(|url| match Recorder::new(&robot, Sink::Grpc(url), &title) {
+                Ok(r) => Some(r),
+                Err(e) => {
+                    tracing::warn!("rollout {}: no live rerun stream: {e:#}", self.id);
+                    None
+                }
+            })
+        };
+        let mut live = open_live();
         let mut obs = env.reset(track.clone(), 0, spec.seed)?.actor_obs;
         let mut speed = spec.speed;
         let mut paused = false;
@@ -243,6 +255,10 @@ impl Session {
             if let Some(frame) = restart_at {
                 let frame = frame.min(track.len().saturating_sub(2));
                 obs = env.reset(track.clone(), frame, spec.seed)?.actor_obs;
+                if let Some(l) = live.take() {
+                    l.finish()?;
+                }
+                live = open_live();
                 clock = Instant::now();
                 frames_since_clock = 0;
                 self.set_status(|s| {
@@ -281,7 +297,7 @@ impl Session {
                 "errors": out.info.errors,
             });
             let _ = self.frames_tx.send(msg.to_string().into());
-            if let Some(rec) = &recorder {
+            for rec in recorder.iter().chain(live.iter()) {
                 robot.model.forward_kinematics_into(&f.root_pose_world, &f.q_rad, &mut ref_poses);
                 let human = inputs.human.as_ref().and_then(|h| h.frame(frame).map(|hf| (hf, h.parents())));
                 let scaled: Option<Vec<nalgebra::Vector3<f64>>> =
@@ -294,6 +310,9 @@ impl Session {
                 let report = env.report();
                 if let Some(rec) = recorder.take() {
                     rec.finish()?;
+                }
+                if let Some(l) = live.take() {
+                    l.finish()?;
                 }
                 self.set_status(|s| {
                     s.state = "done".into();

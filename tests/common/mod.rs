@@ -72,6 +72,14 @@ impl Server {
         }
     }
 
+    /// Sends SIGTERM (what a service manager or Ctrl-C does) and waits for the server to exit.
+    pub fn terminate(&mut self) -> std::process::ExitStatus {
+        let pid = self.child.id().to_string();
+        let ok = Command::new("kill").args(["-TERM", &pid]).status().expect("run kill").success();
+        assert!(ok, "kill -TERM {pid}");
+        self.child.wait().expect("wait for the server")
+    }
+
     pub fn ws_url(&self, path: &str) -> String {
         format!("{}{path}", self.url.replacen("http://", "ws://", 1))
     }
@@ -96,5 +104,56 @@ fn response(r: Result<ureq::Response, ureq::Error>) -> (u16, Value) {
             (code, serde_json::from_str(&text).unwrap_or(Value::String(text)))
         }
         Err(e) => panic!("request failed: {e}"),
+    }
+}
+
+/// Decodes a rerun `.rrd` file and returns the entity paths it logs data for (`/reference/links/…`, …).
+/// Fails on anything that is not a complete, decodable recording.
+pub fn rrd_entity_paths(bytes: &[u8]) -> Result<std::collections::BTreeSet<String>, String> {
+    use re_log_encoding::DecoderApp;
+    let mut paths = std::collections::BTreeSet::new();
+    let mut messages = 0;
+    for msg in DecoderApp::decode_lazy(std::io::BufReader::new(bytes)) {
+        let msg = msg.map_err(|e| format!("decoding message {messages}: {e}"))?;
+        messages += 1;
+        if let re_log_types::LogMsg::ArrowMsg(_, arrow) = &msg {
+            let chunk = re_chunk::Chunk::from_arrow_msg(arrow).map_err(|e| format!("chunk {messages}: {e}"))?;
+            paths.insert(chunk.entity_path().to_string());
+        }
+    }
+    if messages == 0 {
+        return Err("no messages".into());
+    }
+    Ok(paths)
+}
+
+/// A fresh empty directory under the system temp dir (for a test's checkpoints).
+pub fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("ictrl-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create temp dir");
+    dir
+}
+
+/// Reads the next JSON text message of a WebSocket (panics when it closes).
+pub fn next_json(ws: &mut tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>) -> Value {
+    loop {
+        match ws.read().expect("websocket read") {
+            tungstenite::Message::Text(t) => return serde_json::from_str(&t).expect("json message"),
+            tungstenite::Message::Close(_) => panic!("socket closed"),
+            _ => {}
+        }
+    }
+}
+
+/// Polls `f` every 200 ms until it returns `Some`, failing after `secs` seconds with `what`.
+pub fn wait_for<T>(secs: u64, what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+    let deadline = Instant::now() + Duration::from_secs(secs);
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        assert!(Instant::now() < deadline, "timed out after {secs} s waiting for {what}");
+        std::thread::sleep(Duration::from_millis(200));
     }
 }

@@ -1,22 +1,182 @@
-//! `/api/checkpoints`: trained policies on disk.
+//! `/api/checkpoints`: trained policies on disk, one folder each in the checkpoints directory (a training
+//! run written by `ictrl train` or a job, or a shipped policy: `policy/`, `config.json`, `eval.json`,
+//! `README.md`).
 
+use std::path::Path;
 use std::sync::Arc;
 
+use axum::Json;
+use axum::Router;
+use axum::extract::{Path as UrlPath, State};
+use axum::http::StatusCode;
+use axum::routing::get;
+use ictrl_learn::checkpoint::{CONFIG_FILE, LATEST_FILE};
+use ictrl_learn::policy::resolve_policy_dir;
+use ictrl_learn::{EvalReport, PolicyConfig, TrainConfig};
 use ictrl_robots::Robot;
 use ictrl_sim::env::{Policy, ZeroPolicy};
+use serde_json::{Value, json};
 
 use super::error::{AppError, ApiResult, check_id};
 use super::state::AppState;
+use crate::jobs::{EVALS_DIR, checkpoint_dir};
+
+/// The evaluation report shipped with a checkpoint (beside `policy/`).
+pub const SHIPPED_EVAL_FILE: &str = "eval.json";
+/// A shipped checkpoint documents itself; the API does not delete those.
+pub const README_FILE: &str = "README.md";
+
+pub fn router() -> Router<AppState> {
+    Router::new()
+        .route("/checkpoints", get(checkpoints_list))
+        .route("/checkpoints/{id}", get(checkpoints_get).delete(checkpoints_delete))
+}
 
 /// The policy a rollout asks for: `zero` or a checkpoint id in the checkpoints folder.
 pub fn policy_for(state: &AppState, policy: &str, robot: &Arc<Robot>) -> ApiResult<Box<dyn Policy>> {
     if policy == "zero" {
         return Ok(Box::new(ZeroPolicy { dof: robot.dof() }));
     }
-    check_id("checkpoint", policy)?;
-    let dir = state.inner.config.checkpoints_dir.join(policy);
-    if !dir.is_dir() {
-        return Err(AppError::not_found(format!("unknown checkpoint '{policy}'")));
-    }
+    let dir = checkpoint_dir(state, policy)?;
     crate::policies::load_checkpoint_policy(&dir, robot).map_err(|e| AppError::bad(format!("{e:#}")))
+}
+
+fn read<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
+    serde_json::from_slice(&std::fs::read(path).ok()?).ok()
+}
+
+fn modified(path: &Path) -> Option<String> {
+    let t = std::fs::metadata(path).ok()?.modified().ok()?;
+    jiff::Timestamp::try_from(t).ok()?.round(jiff::Unit::Second).ok().map(|t| t.to_string())
+}
+
+/// Evaluation reports of a checkpoint, newest first: the shipped `eval.json`, then `evals/*.json`.
+fn eval_reports(dir: &Path) -> Vec<(String, EvalReport)> {
+    let mut files: Vec<(std::time::SystemTime, String, std::path::PathBuf)> = Vec::new();
+    if let Ok(entries) = std::fs::read_dir(dir.join(EVALS_DIR)) {
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "json") {
+                let t = e.metadata().and_then(|m| m.modified()).unwrap_or(std::time::UNIX_EPOCH);
+                files.push((t, format!("{EVALS_DIR}/{}", e.file_name().to_string_lossy()), p));
+            }
+        }
+    }
+    files.sort_by(|a, b| b.0.cmp(&a.0));
+    let shipped = dir.join(SHIPPED_EVAL_FILE);
+    let mut out: Vec<(String, EvalReport)> =
+        read(&shipped).map(|r| (SHIPPED_EVAL_FILE.to_string(), r)).into_iter().collect();
+    out.extend(files.into_iter().filter_map(|(_, name, p)| read(&p).map(|r| (name, r))));
+    out
+}
+
+/// The σ = 0 (or first) level's means of a report, flat, for listings.
+fn eval_summary(file: &str, r: &EvalReport) -> Value {
+    let Some(level) = r.levels.iter().find(|l| l.noise_deg == 0.0).or(r.levels.first()) else { return Value::Null };
+    let mut v = json!(level.mean);
+    v["noise_deg"] = json!(level.noise_deg);
+    v["motions"] = json!(level.motions.len());
+    v["file"] = json!(file);
+    v
+}
+
+/// A listing entry for checkpoint folder `dir`, or `None` when it holds no policy yet.
+fn entry(state: &AppState, id: &str, dir: &Path) -> Option<(Value, PolicyConfig)> {
+    let policy_dir = resolve_policy_dir(dir).ok()?;
+    let policy: PolicyConfig = read(&policy_dir.join(CONFIG_FILE))?;
+    let evals = eval_reports(dir);
+    let training = state.inner.jobs.writer_of(dir).map(|j| j.id.clone());
+    let v = json!({
+        "id": id,
+        "robot": policy.robot,
+        "motions": policy.motions,
+        "iteration": policy.iteration,
+        "env_steps": policy.global_step,
+        "delta": policy.delta,
+        "created": modified(&policy_dir.join(CONFIG_FILE)),
+        "run": dir.join(LATEST_FILE).is_file(),
+        "shipped": dir.join(README_FILE).is_file(),
+        "training_job": training,
+        "eval": evals.first().map(|(f, r)| eval_summary(f, r)),
+    });
+    Some((v, policy))
+}
+
+/// Every checkpoint with a policy, sorted by id.
+#[utoipa::path(get, path = "/api/checkpoints", responses((status = 200, description = "checkpoint summaries")))]
+pub async fn checkpoints_list(State(state): State<AppState>) -> ApiResult<Json<Vec<Value>>> {
+    let st = state.clone();
+    let out = tokio::task::spawn_blocking(move || {
+        let root = &st.inner.config.checkpoints_dir;
+        let mut out = Vec::new();
+        if let Ok(entries) = std::fs::read_dir(root) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().to_string();
+                if check_id("checkpoint", &name).is_err() || name.starts_with('.') || !e.path().is_dir() {
+                    continue;
+                }
+                if let Some((v, _)) = entry(&st, &name, &e.path()) {
+                    out.push(v);
+                }
+            }
+        }
+        out.sort_by_key(|v| v["id"].as_str().map(str::to_string));
+        out
+    })
+    .await
+    .map_err(|e| AppError::Internal(e.into()))?;
+    Ok(Json(out))
+}
+
+/// One checkpoint: the listing entry plus its policy config, training config, evaluation reports, the
+/// last training metrics line and its README.
+#[utoipa::path(get, path = "/api/checkpoints/{id}", params(("id" = String, Path)), responses((status = 200), (status = 404)))]
+pub async fn checkpoints_get(State(state): State<AppState>, UrlPath(id): UrlPath<String>) -> ApiResult<Json<Value>> {
+    let dir = checkpoint_dir(&state, &id)?;
+    let st = state.clone();
+    let out = tokio::task::spawn_blocking(move || -> ApiResult<Value> {
+        let (mut v, policy) =
+            entry(&st, &id, &dir).ok_or_else(|| AppError::not_found(format!("checkpoint '{id}' holds no policy yet")))?;
+        let config_path = resolve_policy_dir(&dir)
+            .ok()
+            .and_then(|p| p.parent().map(|c| c.join(CONFIG_FILE)))
+            .filter(|p| p.is_file())
+            .unwrap_or_else(|| dir.join(CONFIG_FILE));
+        v["policy"] = json!(policy);
+        v["config"] = json!(read::<TrainConfig>(&config_path));
+        v["evals"] = Value::Array(
+            eval_reports(&dir).into_iter().map(|(f, r)| json!({"file": f, "summary": eval_summary(&f, &r), "report": r})).collect(),
+        );
+        let lines = ictrl_learn::read_metrics(&dir).unwrap_or_default();
+        v["training"] = json!({"metrics_lines": lines.len(), "last": lines.last()});
+        v["readme"] = json!(std::fs::read_to_string(dir.join(README_FILE)).ok());
+        Ok(v)
+    })
+    .await
+    .map_err(|e| AppError::Internal(e.into()))??;
+    Ok(Json(out))
+}
+
+/// Deletes a checkpoint folder: refused while a job trains into it, and for shipped checkpoints (those with
+/// a README.md; delete those by hand).
+#[utoipa::path(delete, path = "/api/checkpoints/{id}", params(("id" = String, Path)),
+    responses((status = 204), (status = 404), (status = 409, description = "a job is training into it, or it is shipped")))]
+pub async fn checkpoints_delete(State(state): State<AppState>, UrlPath(id): UrlPath<String>) -> ApiResult<StatusCode> {
+    let dir = checkpoint_dir(&state, &id)?;
+    if let Some(job) = state.inner.jobs.writer_of(&dir) {
+        return Err(AppError::Conflict(format!("job {} is training into checkpoint '{id}'; cancel it first", job.id)));
+    }
+    if dir.join(README_FILE).is_file() {
+        return Err(AppError::Conflict(format!(
+            "checkpoint '{id}' is a shipped checkpoint (it has a README.md); the API does not delete those"
+        )));
+    }
+    if resolve_policy_dir(&dir).is_err() && !dir.join(LATEST_FILE).is_file() {
+        return Err(AppError::bad(format!("'{id}' is not a checkpoint folder")));
+    }
+    tokio::task::spawn_blocking(move || std::fs::remove_dir_all(&dir))
+        .await
+        .map_err(|e| AppError::Internal(e.into()))?
+        .map_err(|e| AppError::Internal(e.into()))?;
+    Ok(StatusCode::NO_CONTENT)
 }

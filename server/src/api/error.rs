@@ -26,6 +26,19 @@ impl AppError {
     }
 }
 
+impl std::fmt::Display for AppError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AppError::BadRequest(d) | AppError::NotFound(d) | AppError::Conflict(d) | AppError::TooLarge(d) => {
+                f.write_str(d)
+            }
+            AppError::Internal(e) => write!(f, "{e:#}"),
+        }
+    }
+}
+
+impl std::error::Error for AppError {}
+
 impl IntoResponse for AppError {
     fn into_response(self) -> Response {
         let (status, kind, detail) = match self {

@@ -10,6 +10,7 @@ use utoipa::OpenApi;
 
 pub mod checkpoints;
 pub mod error;
+pub mod jobs;
 pub mod json;
 mod motions;
 mod robots;
@@ -29,6 +30,8 @@ pub const MAX_BODY_BYTES: usize = 64 * 1024;
         motions::motions_list, motions::motions_get, motions::motions_human, motions::references_get,
         rollouts::rollouts_create, rollouts::rollouts_list, rollouts::rollouts_get, rollouts::rollouts_delete,
         rollouts::rollouts_ws, rollouts::rollouts_recording,
+        checkpoints::checkpoints_list, checkpoints::checkpoints_get, checkpoints::checkpoints_delete,
+        jobs::jobs_create, jobs::jobs_list, jobs::jobs_get, jobs::jobs_metrics, jobs::jobs_cancel, jobs::jobs_events,
     )
 )]
 pub struct ApiDoc;
@@ -40,6 +43,8 @@ pub fn app(state: AppState) -> Router {
         .merge(robots::router())
         .merge(motions::router())
         .merge(rollouts::router())
+        .merge(checkpoints::router())
+        .merge(jobs::router())
         .route("/openapi.json", get(openapi_json))
         .fallback(api_not_found);
     Router::new()

@@ -49,7 +49,7 @@ pub async fn rollouts_create(State(state): State<AppState>, ApiJson(spec): ApiJs
     let spec2 = spec.clone();
     let session = tokio::task::spawn_blocking(move || -> ApiResult<Arc<Session>> {
         let loaded = st.inner.references.get(&robot, &spec2.motion).map_err(AppError::Internal)?;
-        let human = if spec2.record { st.library().load_clip(&spec2.motion).ok() } else { None };
+        let human = if spec2.record || crate::recording::live_grpc_url().is_some() { st.library().load_clip(&spec2.motion).ok() } else { None };
         let inputs = SessionInputs {
             robot,
             template,

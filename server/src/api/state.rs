@@ -13,6 +13,7 @@ use ictrl_sim::physics::RobotTemplate;
 
 use super::error::{AppError, ApiResult};
 use crate::references::ReferenceStore;
+use crate::jobs::Jobs;
 use crate::rollouts::Session;
 
 /// Settings the server starts with.
@@ -38,6 +39,7 @@ pub struct Inner {
     pub robots: BTreeMap<String, RobotEntry>,
     pub references: ReferenceStore,
     pub sessions: Mutex<HashMap<String, Arc<Session>>>,
+    pub jobs: Jobs,
     next_id: AtomicU64,
 }
 
@@ -66,6 +68,7 @@ impl AppState {
                 robots,
                 references,
                 sessions: Mutex::new(HashMap::new()),
+                jobs: Jobs::default(),
                 next_id: AtomicU64::new(1),
             }),
         })
@@ -88,6 +91,17 @@ impl AppState {
     /// A fresh id with a prefix (`r1`, `j2`, ...).
     pub fn new_id(&self, prefix: &str) -> String {
         format!("{prefix}{}", self.inner.next_id.fetch_add(1, Ordering::Relaxed))
+    }
+
+    /// Stops every rollout session (their streams end).
+    pub fn stop_sessions(&self) {
+        let sessions: Vec<Arc<Session>> = match self.inner.sessions.lock() {
+            Ok(mut s) => s.drain().map(|(_, v)| v).collect(),
+            Err(_) => return,
+        };
+        for s in sessions {
+            s.send(crate::rollouts::Command::Stop);
+        }
     }
 
     pub fn session(&self, id: &str) -> ApiResult<Arc<Session>> {
