@@ -52,6 +52,14 @@ pub enum Command {
     },
     /// Play one evaluation episode of a policy on a motion and report the SPEC §9 metrics.
     Rollout(RolloutArgs),
+    /// Record one episode of a policy on a motion as a rerun `.rrd` file.
+    Record {
+        #[command(flatten)]
+        rollout: RolloutArgs,
+        /// The `.rrd` file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Train a policy with PPO and the automatic priority scheduler (checkpoints, resumable).
     Train(TrainArgs),
     /// Evaluate a checkpoint or the zero-residual baseline (SPEC §9 metrics).
@@ -236,6 +244,16 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Inference speed of a checkpoint's policy: batch-1 latency and batched throughput.
+    Policy {
+        /// A run, checkpoint or policy directory.
+        #[arg(long)]
+        checkpoint: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Load check of the server: N WebSocket rollout viewers at 60 Hz while a training job runs.
+    Viewers(ViewersArgs),
     /// Physics steps per second of standing robots, stepped in parallel on all cores.
     Sim {
         #[arg(long)]
@@ -249,4 +267,26 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+}
+
+#[derive(Debug, Args)]
+pub struct ViewersArgs {
+    #[arg(long, default_value = "bruce")]
+    pub robot: String,
+    #[arg(long, default_value = "cmu_07_01")]
+    pub motion: String,
+    /// `zero` or a checkpoint directory.
+    #[arg(long, default_value = "zero")]
+    pub policy: String,
+    /// Concurrent WebSocket viewers, one rollout each.
+    #[arg(long, default_value_t = 32)]
+    pub viewers: usize,
+    /// Wall-clock seconds of watching.
+    #[arg(long, default_value_t = 20.0)]
+    pub seconds: f64,
+    /// Do not run a training job meanwhile.
+    #[arg(long)]
+    pub no_train: bool,
+    #[arg(long)]
+    pub json: bool,
 }

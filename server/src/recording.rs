@@ -11,7 +11,8 @@ use std::sync::OnceLock;
 
 use anyhow::{Context, Result};
 use ictrl_robots::Robot;
-use ictrl_sim::env::{RewardTerms, StepErrors};
+use ictrl_motions::HumanMotion;
+use ictrl_sim::env::{RewardTerms, StepErrors, Track};
 use nalgebra::{Isometry3, Vector3};
 use rerun::RecordingStream;
 
@@ -147,6 +148,29 @@ impl Recorder {
             rec.log(format!("scalars/errors/{name}"), &rerun::Scalars::single(v))?;
         }
         Ok(())
+    }
+
+    /// Logs one step of a rollout: the reference robot at `frame` of `track` (by forward kinematics), the
+    /// executed robot's link poses, the scaled human skeleton when given, and the step's scalars.
+    #[allow(clippy::too_many_arguments)]
+    pub fn rollout_step(
+        &self,
+        robot: &Robot,
+        track: &Track,
+        frame: usize,
+        executed: &[Isometry3<f64>],
+        human: Option<&HumanMotion>,
+        terms: &RewardTerms,
+        errors: &StepErrors,
+    ) -> Result<()> {
+        let f = &track.frames[frame];
+        let mut reference = Vec::new();
+        robot.model.forward_kinematics_into(&f.root_pose_world, &f.q_rad, &mut reference);
+        let human = human.and_then(|h| h.frame(frame).map(|hf| (hf, h.parents())));
+        let scaled: Option<Vec<Vector3<f64>>> =
+            human.map(|(hf, _)| hf.positions.iter().map(|p| p * robot.config.scale).collect());
+        let human_arg = scaled.as_deref().zip(human.map(|(_, p)| p));
+        self.frame(frame, frame as f64 * track.dt_s, &reference, executed, human_arg, terms, errors)
     }
 
     /// Logs one frame of a retargeted reference next to its human (no physics): the `reference` tree only.

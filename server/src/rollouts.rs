@@ -22,6 +22,11 @@ use tokio::sync::broadcast;
 
 use crate::recording::{Recorder, Sink};
 
+/// Milliseconds since the Unix epoch (frames carry it as `wall_ms`, for latency measurements).
+pub fn unix_ms() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs_f64() * 1e3).unwrap_or(0.0)
+}
+
 /// What a client asks for when it creates a rollout.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -224,7 +229,6 @@ impl Session {
         let mut clock = Instant::now();
         let mut frames_since_clock = 0u32;
         self.set_status(|s| s.state = "running".into());
-        let mut ref_poses = Vec::new();
         loop {
             // Control messages between steps.
             let mut restart_at: Option<usize> = None;
@@ -295,15 +299,12 @@ impl Session {
                 "reward": out.reward,
                 "reward_terms": out.terms,
                 "errors": out.info.errors,
+                "wall_ms": unix_ms(),
             });
             let _ = self.frames_tx.send(msg.to_string().into());
             for rec in recorder.iter().chain(live.iter()) {
-                robot.model.forward_kinematics_into(&f.root_pose_world, &f.q_rad, &mut ref_poses);
-                let human = inputs.human.as_ref().and_then(|h| h.frame(frame).map(|hf| (hf, h.parents())));
-                let scaled: Option<Vec<nalgebra::Vector3<f64>>> =
-                    human.map(|(hf, _)| hf.positions.iter().map(|p| p * robot.config.scale).collect());
-                let human_arg = scaled.as_deref().zip(human.map(|(_, p)| p));
-                rec.frame(frame, frame as f64 * track.dt_s, &ref_poses, &world.link_poses(), human_arg, &out.terms, &out.info.errors)?;
+                let executed = world.link_poses();
+                rec.rollout_step(&robot, &track, frame, &executed, inputs.human.as_ref(), &out.terms, &out.info.errors)?;
             }
             self.set_status(|s| s.frame = frame);
             if out.done.is_some() {

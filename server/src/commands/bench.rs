@@ -52,3 +52,18 @@ pub fn env(data: &DataDir, robot: &str, motion: &str, envs: usize, seconds: f64,
     );
     Ok(())
 }
+
+/// `ictrl bench policy`: batch-1 latency and batched throughput of a checkpoint's policy.
+pub fn policy(checkpoint: &std::path::Path, json: bool) -> Result<()> {
+    warn_if_debug();
+    let report = ictrl_learn::bench_policy(checkpoint)?;
+    if json {
+        return super::print_json(&report);
+    }
+    println!(
+        "{} ({}): batch 1: median {:.1} µs, p99 {:.1} µs over {} calls; batch {}: {:.0} µs per call, {:.0} observations/s",
+        report.policy, report.robot, report.batch1_median_us, report.batch1_p99_us, report.batch1_calls, report.batch,
+        report.batch_median_us, report.batch_obs_per_s
+    );
+    Ok(())
+}

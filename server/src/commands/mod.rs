@@ -6,6 +6,7 @@ use ictrl_robots::DataDir;
 use crate::cli::{BenchCommand, Cli, Command};
 
 pub mod bench;
+mod bench_viewers;
 pub mod motions;
 pub mod retarget;
 pub mod robots;
@@ -26,12 +27,15 @@ pub fn run(cli: Cli) -> Result<()> {
             retarget::run(&data()?, &robot, &motion, out.as_deref(), rrd.as_deref(), json)
         }
         Some(Command::Rollout(args)) => rollout::run(&data()?, &args),
+        Some(Command::Record { rollout, out }) => rollout::record(&data()?, &rollout, &out),
         Some(Command::Train(args)) => train::train(&data()?, &args),
         Some(Command::Eval(args)) => train::eval(&data()?, &args),
         Some(Command::Bench(BenchCommand::Retarget { robot, json })) => retarget::bench(&data()?, &robot, json),
         Some(Command::Bench(BenchCommand::Env { robot, motion, envs, seconds, json })) => {
             bench::env(&data()?, &robot, &motion, envs, seconds, json)
         }
+        Some(Command::Bench(BenchCommand::Policy { checkpoint, json })) => bench::policy(&checkpoint, json),
+        Some(Command::Bench(BenchCommand::Viewers(args))) => bench_viewers::run(data()?, &args),
         Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, json })) => {
             bench::sim(&data()?, &robot, envs, seconds, json)
         }

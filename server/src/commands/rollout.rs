@@ -2,14 +2,17 @@
 
 use std::sync::Arc;
 
-use anyhow::Result;
+use std::path::Path;
+
+use anyhow::{Context, Result};
 use ictrl_motions::MotionLibrary;
 use ictrl_robots::{DataDir, Robot};
-use ictrl_sim::env::{Delta, EnvConfig, ImitationEnv, Policy, TerrainKind, ZeroPolicy};
+use ictrl_sim::env::{Delta, EnvConfig, ImitationEnv, Policy, RolloutReport, StepOutput, TerrainKind, Track, ZeroPolicy};
 use ictrl_sim::physics::RobotTemplate;
 use serde_json::json;
 
 use crate::cli::{DeltaArgs, RolloutArgs};
+use crate::recording::{Recorder, Sink};
 use crate::references::ReferenceStore;
 
 impl DeltaArgs {
@@ -33,7 +36,12 @@ pub fn load_policy(spec: &str, robot: &Robot) -> Result<Box<dyn Policy>> {
     crate::policies::load_checkpoint_policy(std::path::Path::new(spec), robot)
 }
 
-pub fn run(data: &DataDir, args: &RolloutArgs) -> Result<()> {
+/// Plays one evaluation episode as the arguments say; `each_step` sees every step (for recording).
+fn episode(
+    data: &DataDir,
+    args: &RolloutArgs,
+    mut each_step: impl FnMut(&Robot, &Track, &ImitationEnv, &StepOutput) -> Result<()>,
+) -> Result<(RolloutReport, String)> {
     let robot = Arc::new(Robot::load(data, &args.robot)?);
     let template = Arc::new(RobotTemplate::new(robot.clone())?);
     let store = ReferenceStore::new(Arc::new(MotionLibrary::load(&data.motions_dir())?))?;
@@ -49,11 +57,41 @@ pub fn run(data: &DataDir, args: &RolloutArgs) -> Result<()> {
     let mut obs = env.reset(loaded.track.clone(), 0, args.seed)?.actor_obs;
     while !env.is_done() {
         let u = policy.act(&obs);
-        obs = env.step(&u)?.actor_obs;
+        let out = env.step(&u)?;
+        each_step(&robot, &loaded.track, &env, &out)?;
+        obs = out.actor_obs;
     }
-    let r = env.report();
+    Ok((env.report(), policy.name().to_string()))
+}
+
+/// `ictrl record`: one episode written as a rerun recording (both robots, the human, the scalars).
+pub fn record(data: &DataDir, args: &RolloutArgs, path: &Path) -> Result<()> {
+    let lib = MotionLibrary::load(&data.motions_dir())?;
+    let human = lib.load_clip(&args.motion)?;
+    let robot = Robot::load(data, &args.robot)?;
+    // Fail on a bad policy before the file exists.
+    load_policy(&args.policy, &robot)?;
+    let title = format!("{} {} {}", args.robot, args.motion, args.policy);
+    let recorder = Recorder::new(&robot, Sink::File(path), &title)?;
+    let (r, policy) = episode(data, args, |robot, track, env, out| {
+        let world = env.world().context("no physics world")?;
+        recorder.rollout_step(robot, track, out.info.frame, &world.link_poses(), Some(&human), &out.terms, &out.info.errors)
+    })?;
+    recorder.finish()?;
+    let out = json!({"robot": r.robot, "motion": r.motion, "policy": policy, "frames": r.frames, "fell": r.fell,
+        "success": r.success, "style_dist_m": r.style_dist_m, "root_pos_dist_m": r.root_pos_dist_m,
+        "root_rot_dist_deg": r.root_rot_dist_deg, "end": r.end, "rrd": path});
+    if args.json {
+        return super::print_json(&out);
+    }
+    println!("wrote {} ({} frames, {}; open it with `rerun {}`)", path.display(), r.frames, r.end, path.display());
+    Ok(())
+}
+
+pub fn run(data: &DataDir, args: &RolloutArgs) -> Result<()> {
+    let (r, policy) = episode(data, args, |_, _, _, _| Ok(()))?;
     let out = json!({
-        "robot": r.robot, "motion": r.motion, "policy": policy.name(), "frames": r.frames, "fell": r.fell,
+        "robot": r.robot, "motion": r.motion, "policy": policy, "frames": r.frames, "fell": r.fell,
         "success": r.success, "style_dist_m": r.style_dist_m, "root_pos_dist_m": r.root_pos_dist_m,
         "root_rot_dist_deg": r.root_rot_dist_deg, "reward_mean": r.reward_mean, "reward_terms": r.reward_terms,
         "end": r.end,

@@ -1,0 +1,245 @@
+//! `ictrl bench viewers`: a load check of the server. It starts the real server in this process on a free
+//! loopback port, optionally a training job, then N rollouts at real time (60 Hz) each watched by its own
+//! WebSocket client, and reports per-frame latency (server send → client receive, from the frame's
+//! `wall_ms`), frames the viewers missed (gaps in the frame sequence), how close the sessions kept to 60 Hz,
+//! and the training job's throughput meanwhile. A benchmark: it prints figures and asserts nothing.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use futures_util::{SinkExt, StreamExt};
+use ictrl_robots::DataDir;
+use serde::Serialize;
+use serde_json::{Value, json};
+use tokio_tungstenite::tungstenite::Message;
+
+use crate::api::{AppState, ServerConfig, app};
+use crate::cli::ViewersArgs;
+use crate::jobs::{JobSpec, MotionsSpec, TrainSpec};
+
+#[derive(Debug, Serialize)]
+pub struct ViewersReport {
+    pub robot: String,
+    pub motion: String,
+    pub policy: String,
+    pub viewers: usize,
+    pub seconds: f64,
+    pub training: bool,
+    pub frames_received: u64,
+    /// Frames the sessions produced that a viewer never got (gaps in its frame sequence).
+    pub frames_dropped: u64,
+    pub dropped_fraction: f64,
+    /// Frames per second each viewer received, mean over viewers (real time is 60).
+    pub fps_per_viewer: f64,
+    pub latency_ms_p50: f64,
+    pub latency_ms_p90: f64,
+    pub latency_ms_p99: f64,
+    pub latency_ms_max: f64,
+    /// Environment steps per second of the training job during the check (mean of its iterations).
+    pub training_sps: Option<f64>,
+}
+
+use crate::rollouts::unix_ms;
+
+pub fn run(data: DataDir, args: &ViewersArgs) -> Result<()> {
+    if args.viewers == 0 {
+        bail!("--viewers must be at least 1");
+    }
+    let seconds = super::positive("seconds", args.seconds)?;
+    super::bench::warn_if_debug();
+    let scratch = std::env::temp_dir().join(format!("ictrl-bench-viewers-{}", std::process::id()));
+    let checkpoints = scratch.join("checkpoints");
+    std::fs::create_dir_all(&checkpoints).with_context(|| format!("creating {}", checkpoints.display()))?;
+    // A checkpoint under test is linked into the scratch checkpoints folder, never copied or written.
+    let policy_id = if args.policy == "zero" {
+        "zero".to_string()
+    } else {
+        let dir = PathBuf::from(&args.policy).canonicalize().with_context(|| format!("--policy {}", args.policy))?;
+        #[cfg(unix)]
+        std::os::unix::fs::symlink(&dir, checkpoints.join("under-test")).context("linking the checkpoint")?;
+        #[cfg(not(unix))]
+        bail!("--policy DIR needs a Unix system (the checkpoint is linked, not copied)");
+        "under-test".to_string()
+    };
+    let root = super::serve::checkout_dir();
+    let state = AppState::new(ServerConfig {
+        data,
+        checkpoints_dir: checkpoints.clone(),
+        web_dir: root.join("web"),
+        recordings_dir: scratch.join("recordings"),
+    })?;
+    let runtime = tokio::runtime::Runtime::new()?;
+    let result = runtime.block_on(measure(state.clone(), args, &policy_id, seconds));
+    state.inner.jobs.shutdown(Duration::from_secs(60));
+    state.stop_sessions();
+    drop(runtime);
+    std::fs::remove_dir_all(&scratch).ok();
+    let report = result?;
+    if args.json {
+        return super::print_json(&report);
+    }
+    println!(
+        "{} viewers of {} {} ({}) for {:.0} s{}: {:.1} frames/s each, {} of {} frames dropped ({:.2} %), latency ms p50 {:.2} p90 {:.2} p99 {:.2} max {:.1}{}",
+        report.viewers, report.robot, report.motion, report.policy, report.seconds,
+        if report.training { " while training" } else { "" },
+        report.fps_per_viewer, report.frames_dropped, report.frames_received + report.frames_dropped,
+        100.0 * report.dropped_fraction, report.latency_ms_p50, report.latency_ms_p90, report.latency_ms_p99,
+        report.latency_ms_max,
+        report.training_sps.map(|s| format!("; training {s:.0} env-steps/s")).unwrap_or_default()
+    );
+    Ok(())
+}
+
+async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64) -> Result<ViewersReport> {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await?;
+    let addr = listener.local_addr()?;
+    let server = tokio::spawn(axum::serve(listener, app(state.clone())).into_future());
+    let base = format!("http://{addr}");
+
+    // Warm the reference cache before timing anything.
+    let st = state.clone();
+    let (robot, motion) = (args.robot.clone(), args.motion.clone());
+    tokio::task::spawn_blocking(move || -> Result<()> {
+        let entry = st.robot(&robot)?;
+        st.inner.references.get(&entry.robot, &motion)?;
+        Ok(())
+    })
+    .await??;
+
+    let train_job = if args.no_train {
+        None
+    } else {
+        let spec = JobSpec::Train(TrainSpec {
+            robot: args.robot.clone(),
+            motions: MotionsSpec::Ids(vec![args.motion.clone()]),
+            minutes: Some(seconds / 60.0 + 5.0),
+            steps: None,
+            name: Some("bench-train".into()),
+            resume: false,
+            delta: Default::default(),
+            dr: true,
+            terrain: Default::default(),
+            seed: 1,
+            envs: None,
+            num_steps: None,
+            checkpoint_every: Some(1_000_000),
+        });
+        let job = state.inner.jobs.start(&state, spec)?;
+        // Let it reach its first iteration so the viewers compete with a running trainer.
+        let deadline = Instant::now() + Duration::from_secs(300);
+        while job.status().iteration == 0 && Instant::now() < deadline {
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+        Some(job)
+    };
+    let iteration_before = train_job.as_ref().map(|j| j.status().iteration).unwrap_or(0);
+
+    // One rollout per viewer, created over HTTP like the browser does.
+    let mut ids = Vec::with_capacity(args.viewers);
+    for _ in 0..args.viewers {
+        let body = json!({"robot": args.robot, "motion": args.motion, "policy": policy, "speed": 1.0});
+        let url = format!("{base}/api/rollouts");
+        let created: Value = tokio::task::spawn_blocking(move || -> Result<Value> {
+            Ok(ureq::post(&url).send_json(body).context("creating a rollout")?.into_json()?)
+        })
+        .await??;
+        ids.push(created["id"].as_str().context("rollout id")?.to_string());
+    }
+
+    let started = Instant::now();
+    let deadline = started + Duration::from_secs_f64(seconds);
+    let mut viewers = Vec::new();
+    for id in ids {
+        let url = format!("ws://{addr}/api/rollouts/{id}/ws");
+        viewers.push(tokio::spawn(async move { watch(url, deadline).await }));
+    }
+    let mut latencies = Vec::new();
+    let (mut received, mut dropped) = (0u64, 0u64);
+    for v in viewers {
+        let (lat, rec, drop) = v.await??;
+        latencies.extend(lat);
+        received += rec;
+        dropped += drop;
+    }
+    let elapsed = started.elapsed().as_secs_f64();
+    let training_sps = train_job.as_ref().and_then(|j| {
+        let lines = j.metrics_lines();
+        let during: Vec<f64> = lines
+            .iter()
+            .filter(|l| l["iteration"].as_u64().is_some_and(|i| i > iteration_before))
+            .filter_map(|l| l["perf/iteration_SPS"].as_f64())
+            .collect();
+        (!during.is_empty()).then(|| during.iter().sum::<f64>() / during.len() as f64)
+    });
+    if let Some(j) = &train_job {
+        j.cancel();
+    }
+    server.abort();
+    latencies.sort_by(f64::total_cmp);
+    let pct = |q: f64| {
+        if latencies.is_empty() {
+            f64::NAN
+        } else {
+            latencies[((latencies.len() - 1) as f64 * q).round() as usize]
+        }
+    };
+    Ok(ViewersReport {
+        robot: args.robot.clone(),
+        motion: args.motion.clone(),
+        policy: args.policy.clone(),
+        viewers: args.viewers,
+        seconds: elapsed,
+        training: train_job.is_some(),
+        frames_received: received,
+        frames_dropped: dropped,
+        dropped_fraction: dropped as f64 / (received + dropped).max(1) as f64,
+        fps_per_viewer: received as f64 / args.viewers as f64 / elapsed,
+        latency_ms_p50: pct(0.5),
+        latency_ms_p90: pct(0.9),
+        latency_ms_p99: pct(0.99),
+        latency_ms_max: latencies.last().copied().unwrap_or(f64::NAN),
+        training_sps,
+    })
+}
+
+/// One viewer: reads frames until `deadline`, restarting the rollout whenever it ends. Returns the
+/// latencies (ms), frames received and frames missed.
+async fn watch(url: String, deadline: Instant) -> Result<(Vec<f64>, u64, u64)> {
+    let (ws, _) = tokio_tungstenite::connect_async(&url).await.with_context(|| format!("connecting {url}"))?;
+    let (mut tx, mut rx) = ws.split();
+    let (mut latencies, mut received, mut dropped) = (Vec::new(), 0u64, 0u64);
+    let mut last_frame: Option<u64> = None;
+    loop {
+        let Some(left) = deadline.checked_duration_since(Instant::now()) else { break };
+        let msg = match tokio::time::timeout(left, rx.next()).await {
+            Err(_) | Ok(None) => break,
+            Ok(Some(m)) => m?,
+        };
+        let Message::Text(text) = msg else { continue };
+        let now = unix_ms();
+        let v: Value = serde_json::from_str(&text)?;
+        match v["type"].as_str() {
+            Some("frame") => {
+                received += 1;
+                if let Some(sent) = v["wall_ms"].as_f64() {
+                    latencies.push(now - sent);
+                }
+                let frame = v["frame"].as_u64().unwrap_or(0);
+                if let Some(last) = last_frame
+                    && frame > last + 1
+                {
+                    dropped += frame - last - 1;
+                }
+                last_frame = Some(frame);
+            }
+            Some("end") => {
+                last_frame = None;
+                tx.send(Message::Text(json!({"type": "restart"}).to_string().into())).await?;
+            }
+            _ => {}
+        }
+    }
+    let _ = tx.close().await;
+    Ok((latencies, received, dropped))
+}
