@@ -202,3 +202,18 @@ fn transform(pose: &Isometry3<f64>) -> rerun::Transform3D {
         rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
     )
 }
+
+/// Decodes the `.rrd` file at `path` and returns the entity paths it logs data for.
+pub fn entity_paths(path: &Path) -> Result<std::collections::BTreeSet<String>> {
+    use re_log_encoding::DecoderApp;
+    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let mut paths = std::collections::BTreeSet::new();
+    for (i, msg) in DecoderApp::decode_lazy(std::io::BufReader::new(file)).enumerate() {
+        let msg = msg.with_context(|| format!("{}: message {i} is not a rerun message", path.display()))?;
+        if let re_log_types::LogMsg::ArrowMsg(_, arrow) = &msg {
+            let chunk = re_chunk::Chunk::from_arrow_msg(arrow).with_context(|| format!("{}: chunk {i}", path.display()))?;
+            paths.insert(chunk.entity_path().to_string());
+        }
+    }
+    Ok(paths)
+}

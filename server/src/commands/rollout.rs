@@ -78,13 +78,21 @@ pub fn record(data: &DataDir, args: &RolloutArgs, path: &Path) -> Result<()> {
         recorder.rollout_step(robot, track, out.info.frame, &world.link_poses(), Some(&human), &out.terms, &out.info.errors)
     })?;
     recorder.finish()?;
+    let entities = crate::recording::entity_paths(path)?;
     let out = json!({"robot": r.robot, "motion": r.motion, "policy": policy, "frames": r.frames, "fell": r.fell,
         "success": r.success, "style_dist_m": r.style_dist_m, "root_pos_dist_m": r.root_pos_dist_m,
-        "root_rot_dist_deg": r.root_rot_dist_deg, "end": r.end, "rrd": path});
+        "root_rot_dist_deg": r.root_rot_dist_deg, "end": r.end, "rrd": path, "entities": entities.len()});
     if args.json {
         return super::print_json(&out);
     }
-    println!("wrote {} ({} frames, {}; open it with `rerun {}`)", path.display(), r.frames, r.end, path.display());
+    println!(
+        "wrote {} ({} frames, {}; read back: {} entities; open it with `rerun {}`)",
+        path.display(),
+        r.frames,
+        r.end,
+        entities.len(),
+        path.display()
+    );
     Ok(())
 }
 
