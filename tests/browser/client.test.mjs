@@ -21,6 +21,7 @@ describe('browser client', () => {
   let robots;
   let motion;
   let robotDetail;
+  let policy;
 
   const rolloutFrames = () => ws.received.filter((r) => /\/api\/rollouts\/[^/]+\/ws$/.test(r.url) && r.msg.type === 'frame');
 
@@ -136,17 +137,24 @@ describe('browser client', () => {
     assert.equal(await page.isEnabled('#ro-start'), true, 'a rollout can be started');
   });
 
-  test('start a rollout and see frames arrive', { timeout: 120_000 }, async () => {
+  test('start a rollout and see frames arrive', { timeout: 120_000 }, async (t) => {
+    // a checkpoint of this robot (the training test leaves one on the same server) makes the residual non-zero;
+    // without one the rollout plays the reference with policy "zero"
+    const checkpoints = (await getJson('/api/checkpoints')).filter((c) => c.robot === robotDetail.name);
+    policy = checkpoints.sort((a, b) => (b.env_steps ?? 0) - (a.env_steps ?? 0))[0]?.id ?? 'zero';
+    t.diagnostic(`policy ${policy}, motion ${motion.id}, robot ${robotDetail.name}`);
     await page.selectOption('#play-speed', '0.5'); // slower than real time: room to move a slider while it plays
-    await page.selectOption('#ro-policy', 'zero');
+    await page.selectOption('#ro-policy', policy);
     await page.click('#ro-start');
     await until(() => rolloutFrames().length >= 10, { timeoutMs: 90_000, what: '10 rollout frames' });
     const f = rolloutFrames().at(-1).msg;
     const n = robotDetail.joints.length;
     assert.equal(f.ref.q.length, n, 'ref.q has one angle per joint');
     assert.equal(f.exe.q.length, n, 'exe.q has one angle per joint');
+    assert.equal(f.q_des_minus_q_ref.length, n, 'q_des_minus_q_ref has one entry per joint');
     assert.equal(f.exe.root_quat_wxyz.length, 4);
     assert.equal(f.exe.root_pos.length, 3);
+    assert.ok(f.frame >= 1 && f.frame < f.frames, `frame ${f.frame} of ${f.frames}`);
     const shown1 = Number(await page.getAttribute('#hud', 'data-frame'));
     await page.waitForFunction((k) => Number(document.querySelector('#hud').dataset.frame) > k, shown1, { timeout: 20_000 });
     const received = Number(await page.getAttribute('#hud', 'data-frames-received'));
@@ -155,32 +163,51 @@ describe('browser client', () => {
     await screenshot(page, '06-rollout-streaming');
   });
 
-  test('moving a δ slider changes the running rollout', { timeout: 120_000 }, async () => {
-    if ((await page.getAttribute('#hud', 'data-state')) !== 'playing') {
-      // the clip ended while the browser was busy (software rendering is slow): start another rollout
-      const since = Date.now();
-      await page.click('#ro-start');
-      await until(() => rolloutFrames().filter((r) => r.at > since).length >= 5, { timeoutMs: 60_000, what: 'frames of a new rollout' });
-    }
+  test('moving a δ slider bounds the streamed residual q_des − q_ref', { timeout: 120_000 }, async (t) => {
+    const legs = new Set(robotDetail.joints.flatMap((j, i) => (j.group === 'legs' ? [i] : [])));
+    assert.ok(legs.size > 0, `${robotDetail.name} has leg joints`);
     const sentBefore = ws.sent.length;
-    const max = Number(await page.getAttribute('#delta-legs', 'max'));
+    const target = 5; // degrees: well below the default 30°
     await page.focus('#delta-legs');
-    await page.keyboard.press('End');
-    assert.equal(await page.inputValue('#delta-legs'), String(max));
-    const sent = await until(() => ws.sent.slice(sentBefore).find((s) => s.msg.type === 'set_delta' && s.msg.legs_deg === max),
+    await page.keyboard.press('Home'); // 0°
+    for (let k = 0; k < target; k++) await page.keyboard.press('ArrowRight'); // 1° steps
+    assert.equal(await page.inputValue('#delta-legs'), String(target));
+    assert.equal(await page.textContent('#delta-legs-out'), `${target}°`);
+    const sent = await until(() => ws.sent.slice(sentBefore).findLast((s) => s.msg.type === 'set_delta' && s.msg.legs_deg === target),
       { timeoutMs: 5_000, what: 'a set_delta message' });
     assert.equal(typeof sent.msg.torso_deg, 'number');
     assert.equal(typeof sent.msg.arms_deg, 'number');
-    // the stream reports the new bound in its next frames
-    await until(() => rolloutFrames().some((r) => r.msg.delta?.legs_deg === max), { timeoutMs: 20_000, what: `frames with δ legs = ${max}°` });
-    await page.waitForFunction((v) => document.querySelector('#stream-delta').dataset.legs === String(v), max, { timeout: 20_000 });
+    // Play the episode again from its start (it may have ended already: a reference-only robot falls within
+    // seconds), so that frames under the new bound arrive whatever the timing.
+    const seenBefore = ws.receivedCount;
+    await page.click('#play-restart');
+    const bounded = () => rolloutFrames().filter((r) => r.msg.delta?.legs_deg === target);
+    await until(() => ws.receivedCount - seenBefore >= 10 && bounded().length >= 10,
+      { timeoutMs: 60_000, what: `10 frames with δ legs = ${target}°` });
+    await page.waitForFunction((v) => document.querySelector('#stream-delta').dataset.legs === String(v), target, { timeout: 20_000 });
+
+    const bound = (deg) => (deg === null ? Infinity : deg * Math.PI / 180 + 1e-9);
+    let maxLegs = 0;
+    for (const { msg } of bounded()) {
+      const d = msg.delta;
+      assert.equal(msg.q_des_minus_q_ref.length, robotDetail.joints.length);
+      msg.q_des_minus_q_ref.forEach((r, i) => {
+        const group = robotDetail.joints[i].group;
+        assert.ok(Math.abs(r) <= bound(d[`${group}_deg`]),
+          `frame ${msg.frame}: |q_des − q_ref| of ${robotDetail.joints[i].name} is ${(Math.abs(r) * 180 / Math.PI).toFixed(3)}°, above δ ${group} = ${d[`${group}_deg`]}°`);
+        if (legs.has(i)) maxLegs = Math.max(maxLegs, Math.abs(r));
+      });
+    }
+    t.diagnostic(`${bounded().length} frames at δ legs ${target}°: largest leg residual ${(maxLegs * 180 / Math.PI).toFixed(3)}°`);
+    if (policy !== 'zero') assert.ok(maxLegs > 0, 'the trained policy moves the legs off the reference, within the bound');
     await settle(page, 200);
     await screenshot(page, '07-delta-changed');
   });
 
-  test('record the rollout as .rrd and download it', { timeout: 180_000 }, async () => {
+  test('record the rollout as .rrd and download it', { timeout: 240_000 }, async () => {
+    await page.selectOption('#play-speed', '2'); // the recorded episode plays to its end
     const [download] = await Promise.all([
-      page.waitForEvent('download', { timeout: 170_000 }),
+      page.waitForEvent('download', { timeout: 230_000 }),
       page.click('#ro-rrd'),
     ]);
     const name = download.suggestedFilename();
@@ -190,6 +217,14 @@ describe('browser client', () => {
     const bytes = fs.readFileSync(file);
     assert.ok(bytes.length > 100, `the recording has ${bytes.length} bytes`);
     assert.equal(bytes.subarray(0, 4).toString('latin1'), 'RRF2', 'a rerun .rrd file starts with RRF2');
+    // the file is that of a rollout created with "record": true that played to its end, under the bound set above
+    const id = name.match(/_([^_]+)\.rrd$/)[1];
+    const rollout = await getJson(`/api/rollouts/${id}`);
+    assert.equal(rollout.spec.record, true);
+    assert.equal(rollout.spec.delta.legs_deg, 5);
+    assert.equal(rollout.status.state, 'done');
+    assert.equal(rollout.status.recording, false);
+    await page.waitForFunction(() => /recording downloaded/.test(document.querySelector('#ro-status').textContent), null, { timeout: 10_000 });
     await settle(page, 200);
     await screenshot(page, '08-recording-downloaded');
   });

@@ -2,8 +2,10 @@
 // collection, screenshots, image statistics (decoded by the browser itself, so no image library is needed) and
 // a log of the WebSocket traffic.
 
+import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
+import readline from 'node:readline';
 import { createRequire } from 'node:module';
 import { fileURLToPath } from 'node:url';
 
@@ -29,6 +31,65 @@ export function serverUrl() {
       + 'e.g. `ICTRL_URL=http://127.0.0.1:8080 node --test tests/browser/`.');
   }
   return url.replace(/\/+$/, '');
+}
+
+/**
+ * The ictrl binary under test: $ICTRL_BIN, else target/debug/ictrl under $CARGO_TARGET_DIR when that is set, else
+ * <repo>/target/debug/ictrl (what `cargo build -p ictrl-server` makes). Throws, saying how to get one, if missing.
+ */
+export function ictrlBin() {
+  let bin;
+  if (process.env.ICTRL_BIN) bin = path.resolve(process.env.ICTRL_BIN);
+  else {
+    const target = process.env.CARGO_TARGET_DIR ? path.resolve(REPO, process.env.CARGO_TARGET_DIR) : path.join(REPO, 'target');
+    bin = path.join(target, 'debug', 'ictrl');
+  }
+  if (!fs.existsSync(bin)) {
+    throw new Error(`no ictrl binary at ${bin}: build it with \`cargo build -p ictrl-server\` (same CARGO_TARGET_DIR) or set ICTRL_BIN`);
+  }
+  return bin;
+}
+
+/**
+ * Starts `ictrl serve --addr ADDR [--checkpoints DIR] [--recordings DIR] --web <repo>/web` (cwd the repository, so
+ * the data is found as ../shared) and resolves once it prints `ictrl listening on http://ADDR`, to
+ * `{url, addr, child, stop()}`. Its stderr (and stdout) go to `log` (a path, appended) when given.
+ * `stop()` sends Ctrl-C (the graceful shutdown; `stop('SIGKILL')` for a crash) and kills it if it is still there
+ * after 5 s.
+ */
+export function startServer({ bin = ictrlBin(), addr = '127.0.0.1:0', checkpoints, recordings, log, timeoutMs = 120_000 } = {}) {
+  const argv = ['serve', '--addr', addr, '--web', path.join(REPO, 'web')];
+  if (checkpoints) argv.push('--checkpoints', checkpoints);
+  if (recordings) argv.push('--recordings', recordings);
+  const out = log ? fs.createWriteStream(log, { flags: 'a' }) : null;
+  out?.write(`$ ${bin} ${argv.join(' ')}\n`);
+  const child = spawn(bin, argv, { cwd: REPO, stdio: ['ignore', 'pipe', 'pipe'], env: { RUST_LOG: 'info', ...process.env } });
+  if (out) child.stderr.pipe(out, { end: false });
+  else child.stderr.resume();
+  const exited = new Promise((resolve) => child.once('exit', resolve));
+  const stop = async (signal = 'SIGINT') => {
+    if (child.exitCode === null && child.signalCode === null) {
+      child.kill(signal);
+      const timer = setTimeout(() => child.kill('SIGKILL'), 5000);
+      await exited;
+      clearTimeout(timer);
+    }
+  };
+  return new Promise((resolve, reject) => {
+    const where = log ? ` (see ${path.relative(REPO, log)})` : '';
+    const timer = setTimeout(() => { stop(); reject(new Error(`ictrl serve printed no "ictrl listening on" line in ${timeoutMs / 1000} s${where}`)); }, timeoutMs);
+    // keep reading stdout to the end, so that the server never blocks on a full pipe
+    readline.createInterface({ input: child.stdout }).on('line', (line) => {
+      out?.write(`${line}\n`);
+      const m = line.match(/^ictrl listening on (http:\/\/(\S+))/);
+      if (m) { clearTimeout(timer); resolve({ url: m[1], addr: m[2], child, stop }); }
+    });
+    child.once('error', (e) => { clearTimeout(timer); reject(e); });
+    child.once('exit', (code, signal) => {
+      clearTimeout(timer);
+      reject(new Error(`ictrl serve exited (${signal ?? `code ${code}`}) before listening${where}`));
+    });
+  });
 }
 
 export async function launch() {
@@ -70,8 +131,8 @@ export async function openPage(browser, { ignore = [], viewport = { width: 1440,
 }
 
 /** Loads the client and waits until the robot list, the library and the first robot's meshes are in. */
-export async function openClient(page, hash = '') {
-  await page.goto(`${serverUrl()}/${hash}`);
+export async function openClient(page, hash = '', base = serverUrl()) {
+  await page.goto(`${base}/${hash}`);
   await page.waitForSelector('body[data-ready="true"]', { timeout: 90_000 });
   await page.waitForSelector('#viewer[data-ready="true"]', { timeout: 90_000 });
   await page.waitForFunction(() => document.querySelector('#viewer-loading').hidden, null, { timeout: 90_000 });

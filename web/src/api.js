@@ -141,7 +141,6 @@ export const jobsApi = {
 export const rolloutsApi = {
   create: (spec) => api('/api/rollouts', { method: 'POST', body: spec }),
   get: (id) => api(`/api/rollouts/${seg(id)}`),
-  record: (id) => api(`/api/rollouts/${seg(id)}/record`, { method: 'POST' }),
   recording: (id) => apiBlob(`/api/rollouts/${seg(id)}/recording.rrd`),
   wsUrl: (id) => wsUrl(`/api/rollouts/${seg(id)}/ws`),
 };

@@ -33,10 +33,12 @@ export class LiveChart {
     const entries = series instanceof Map ? [...series.entries()] : Object.entries(series);
     const names = entries.map(([n]) => n);
     this.data = [xs, ...entries.map(([, ys]) => ys)];
-    this.container.dataset.points = String(xs.length);
+    // points actually drawn: x values where at least one series has a number
+    const points = xs.reduce((n, _, i) => n + (entries.some(([, ys]) => typeof ys[i] === 'number') ? 1 : 0), 0);
+    this.container.dataset.points = String(points);
     this.container.dataset.series = names.join(',');
-    this.empty.hidden = xs.length > 0;
-    if (!xs.length) {
+    this.empty.hidden = points > 0;
+    if (!points) {
       this.plot?.destroy();
       this.plot = null;
       this.names = [];

@@ -3,7 +3,7 @@
 // the live controls: play / pause / seek / speed / restart, δ per group and noise. Also the live errors, the
 // final metrics, the .rrd download and the joint sliders of the idle robot.
 
-import { rolloutsApi, ApiError } from './api.js';
+import { rolloutsApi } from './api.js';
 import { LiveChart } from './charts.js';
 import { $, el, fmt, fmtBytes, fmtCount, fmtMetric, fmtPercent, throttle, toast } from './ui.js';
 
@@ -22,6 +22,7 @@ export class Player extends EventTarget {
     this.applied = null;
     this.stats = { received: 0, windowStart: performance.now(), windowCount: 0, rate: 0 };
     this.seeking = false;
+    this.downloading = false; // a .rrd download in progress
     this.errorSeries = { t: [], style: [], rootPos: [] };
 
     this.ui = {
@@ -84,7 +85,8 @@ export class Player extends EventTarget {
 
   // --- rollout lifecycle ------------------------------------------------------------------------------------
 
-  async start() {
+  /** Starts a rollout of the selected motion with the form's settings (`overrides` replace spec fields). */
+  async start(overrides = {}) {
     if (!this.robot || !this.motion) return;
     this.stop();
     const spec = {
@@ -97,6 +99,7 @@ export class Player extends EventTarget {
       terrain: this.ui.terrain.value,
       speed: Number(this.ui.speed.value),
       record: this.ui.record.checked,
+      ...overrides,
     };
     this.ui.start.disabled = true;
     this.#status(`Starting ${spec.motion} on ${this.robot.display_name} with ${spec.policy === 'zero' ? 'the reference only' : spec.policy}…`);
@@ -160,11 +163,13 @@ export class Player extends EventTarget {
 
   async #onEnd(rollout, msg) {
     rollout.state = 'ended';
+    if (rollout.recording) rollout.recordingDone = true; // the server has finished the .rrd (the first episode)
     rollout.markEnded();
     this.#syncButtons();
     let metrics = msg.metrics;
     if (!metrics) {
-      try { metrics = (await rolloutsApi.get(rollout.id))?.metrics; } catch { /* shown as missing */ }
+      // GET /api/rollouts/{id} → {id, spec, status: {state, frame, frames, metrics, error, recording}}
+      try { metrics = (await rolloutsApi.get(rollout.id))?.status?.metrics; } catch { /* shown as missing */ }
     }
     this.#showMetrics(metrics);
     this.#status(`Rollout ${rollout.id} finished.`, 'ok');
@@ -209,30 +214,33 @@ export class Player extends EventTarget {
     this.#syncButtons();
   }
 
-  /** Asks the server for a .rrd of the current rollout (starting the recording if needed) and downloads it. */
+  /**
+   * Downloads the rerun .rrd of the current rollout. The server records a rollout from its first frame when it is
+   * created with `record: true` and serves the file once the episode has ended (docs/API.md), so a rollout that
+   * is not recorded is started again, recorded, with the same settings (and the current δ and noise); the file
+   * downloads when that episode ends.
+   */
   async recordRrd() {
-    const r = this.rollout;
-    if (!r) return;
+    let r = this.rollout;
+    if (!r || this.downloading) return;
+    this.downloading = true;
     const button = this.ui.rrd;
     button.disabled = true;
     const label = button.querySelector('span');
     label.textContent = 'recording…';
     try {
       if (!r.recording) {
-        await rolloutsApi.record(r.id);
-        r.recording = true;
+        await this.start({ record: true });
+        if (!this.rollout || this.rollout === r) throw new Error('the recorded rollout did not start');
+        r = this.rollout;
       }
-      let blob;
-      try {
-        blob = await rolloutsApi.recording(r.id);
-      } catch (e) {
-        // not ready while the rollout runs (a server may finish the file at the end): wait for the end, once
-        if (!(e instanceof ApiError && (e.status === 404 || e.status === 409)) || r.state === 'ended') throw e;
+      if (!r.recordingDone) {
+        this.#status(`Recording rollout ${r.id}; the .rrd downloads when the episode ends.`);
         label.textContent = 'recording until the end…';
-        this.#status(`Recording rollout ${r.id}; the .rrd downloads when it ends (${e.detail}).`);
-        await r.ended;
-        blob = await rolloutsApi.recording(r.id);
+        await r.ended; // the first end of the episode (or the stream going away)
       }
+      if (!r.recordingDone) throw new Error(`rollout ${r.id} ${r.state === 'stopped' ? 'was stopped' : 'lost its stream'} before the end of the episode`);
+      const blob = await rolloutsApi.recording(r.id);
       const name = `${r.spec.robot}_${r.spec.motion}_${r.id}.rrd`;
       const url = URL.createObjectURL(blob);
       const a = el('a', { href: url, download: name, hidden: true });
@@ -241,11 +249,13 @@ export class Player extends EventTarget {
       a.remove();
       setTimeout(() => URL.revokeObjectURL(url), 30000);
       toast(`Downloaded ${name} (${fmtBytes(blob.size)}). Open it with \`rerun ${name}\`.`, 'ok');
+      this.#status(`Rollout ${r.id} finished; recording downloaded as ${name}.`, 'ok');
     } catch (e) {
       toast(`Recording failed: ${e.message}`, 'error');
     } finally {
+      this.downloading = false;
       label.textContent = 'Record .rrd';
-      button.disabled = !this.rollout;
+      this.#syncButtons();
     }
   }
 
@@ -309,7 +319,7 @@ export class Player extends EventTarget {
     u.restart.disabled = !live;
     u.seek.disabled = !live;
     u.stop.disabled = !r;
-    u.rrd.disabled = !r;
+    u.rrd.disabled = !r || !!this.downloading;
     const [icon, title] = r?.state === 'playing' ? ['pause', 'Pause'] : r?.state === 'ended' ? ['restart', 'Replay'] : ['play', 'Play'];
     u.play.querySelector('use').setAttribute('href', `#i-${icon}`);
     u.play.title = `${title} (space)`;

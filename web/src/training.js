@@ -184,7 +184,9 @@ export class Training extends EventTarget {
       return; // the connection banner says why
     }
     const tbody = $('#job-table tbody');
-    const sorted = [...this.jobs].sort((a, b) => String(b.created).localeCompare(String(a.created)));
+    // newest first: ids are j<n> in the order the server made them (`created` has a resolution of a second)
+    const num = (j) => Number(String(j.id).replace(/^\D+/, '')) || 0;
+    const sorted = [...this.jobs].sort((a, b) => String(b.created).localeCompare(String(a.created)) || num(b) - num(a));
     tbody.replaceChildren(...sorted.map((j) => el('tr', {
       class: j.id === this.job?.id ? 'selected' : '', dataset: { job: j.id }, onclick: () => this.selectJob(j.id, j.kind),
     },
@@ -213,7 +215,7 @@ export class Training extends EventTarget {
   async selectJob(id, kind = '') {
     if (this.job?.id === id) return;
     this.job?.ws?.close();
-    const job = { id, kind, state: null, progress: 0, ws: null, lines: [], aps: [], error: null, checkpoint: null };
+    const job = { id, kind, state: null, progress: 0, ws: null, lines: [], aps: [], error: null, checkpoint: null, report: null };
     this.job = job;
     for (const c of Object.values(this.charts)) c.clear();
     $('#job-title').textContent = `Job ${id}`;
@@ -239,17 +241,20 @@ export class Training extends EventTarget {
       if (this.job !== job) return;
       let msg;
       try { msg = JSON.parse(event.data); } catch { return; }
+      // docs/API.md, server/src/api/jobs.rs: a `state` snapshot first, then `metrics` (one per training
+      // iteration: {progress, iteration, global_step, metrics: <the metrics line>, aps, checkpoint}), `progress`
+      // (evaluation) and `state` messages, and `{type: "end", state, error, checkpoint, progress}` last
       if (msg.type === 'end') {
-        this.#applyJobState({ state: msg.state, error: msg.error });
+        this.#applyJobState(msg);
         this.#refreshAfterEnd(job);
         return;
       }
       if (typeof msg.progress === 'number') job.progress = msg.progress;
       if (typeof msg.state === 'string') job.state = msg.state;
-      if (Array.isArray(msg.aps)) { job.aps = msg.aps; this.#renderAps(); }
+      if (Array.isArray(msg.aps) && msg.aps.length) { job.aps = msg.aps; this.#renderAps(); }
+      if (msg.checkpoint) job.checkpoint = msg.checkpoint;
       if (msg.error) job.error = msg.error;
-      const isLine = ['metrics', 'metric', 'line'].includes(msg.type) || (!msg.type && !('progress' in msg));
-      if (isLine) { this.#addLine(msg.metrics ?? msg.line ?? msg, true); }
+      if (msg.type === 'metrics' && msg.metrics) this.#addLine(msg.metrics, true);
       this.#renderJobHead();
     };
     ws.onclose = () => { if (this.job === job) job.ws = null; };
@@ -280,10 +285,17 @@ export class Training extends EventTarget {
     if (Array.isArray(s.aps)) { job.aps = s.aps; this.#renderAps(); }
     if (s.checkpoint) job.checkpoint = s.checkpoint;
     if (s.error) job.error = s.error;
-    if (s.metrics && typeof s.metrics === 'object') job.latest = flattenMetrics(s.metrics);
+    if (s.report && typeof s.report === 'object') job.report = s.report;
+    // GET /api/jobs/{id}: `metrics` is the latest iteration's (CleanRL names), its step is `global_step`
+    if (s.metrics && typeof s.metrics === 'object') {
+      job.latest = { ...flattenMetrics(s.metrics), ...(typeof s.global_step === 'number' ? { global_step: s.global_step } : {}) };
+    }
     const ended = ACTIVE.has(before) && !ACTIVE.has(job.state); // seen running here, not an old job opened
     if (ended && job.state === 'failed') toast(`Job ${job.id} failed: ${job.error ?? 'no reason given'}`, 'error');
-    if (ended && job.state === 'done') toast(`Job ${job.id} finished${job.checkpoint ? `: checkpoint ${job.checkpoint}` : ''}.`, 'ok');
+    if (ended && job.state === 'done') {
+      const what = job.kind === 'eval' ? `evaluated ${job.checkpoint ?? 'the baseline'}` : job.checkpoint ? `checkpoint ${job.checkpoint}` : '';
+      toast(`Job ${job.id} finished${what ? `: ${what}` : ''}.`, 'ok');
+    }
     this.#renderJobHead();
   }
 
@@ -298,7 +310,14 @@ export class Training extends EventTarget {
       job.lines.length ? ` · ${job.lines.length} metrics lines` : '');
     $('#job-progress').value = job.progress ?? 0;
     const latest = { ...(job.latest ?? {}), ...(job.lines.at(-1) ?? {}) };
-    $('#job-latest').replaceChildren(...Object.keys(latest).sort().flatMap((k) => [el('dt', {}, k), el('dd', {}, fmtMetric(k, latest[k]))]));
+    if (job.report?.levels?.length) {
+      // an evaluation job's report: the means per noise level (GET /api/jobs/{id} `report`)
+      const rows = job.report.levels.map((l) => ({ noise_deg: l.noise_deg, ...l.mean }));
+      $('#job-latest').replaceChildren(el('dt', {}, `evaluation of ${job.report.policy ?? job.checkpoint ?? '–'}`),
+        el('dd', { class: 'job-report' }, renderValue(rows)));
+    } else {
+      $('#job-latest').replaceChildren(...Object.keys(latest).sort().flatMap((k) => [el('dt', {}, k), el('dd', {}, fmtMetric(k, latest[k]))]));
+    }
     $('#job-cancel').disabled = !ACTIVE.has(job.state);
     const box = $('#job-error');
     box.hidden = job.state !== 'failed' && !job.error;
@@ -403,9 +422,28 @@ export class Training extends EventTarget {
     box.hidden = false;
     box.replaceChildren(el('h2', {}, `Checkpoint ${id}`), el('div', { class: 'muted small' }, 'loading…'));
     try {
+      // GET /api/checkpoints/{id}: the listing entry plus policy, config, evals [{file, summary, report}],
+      // training {metrics_lines, last}, readme. The summary first; the long parts folded.
       const c = await checkpointsApi.get(id);
-      box.replaceChildren(el('h2', {}, `Checkpoint ${id}`,
-        el('button', { type: 'button', class: 'small-button', onclick: () => { box.hidden = true; } }, 'close')), renderValue(c));
+      const { policy, config, evals, training, readme, eval: _newest, ...rest } = c;
+      const first = ['id', 'robot', 'motions', 'env_steps', 'iteration', 'delta', 'created', 'training_job', 'run', 'shipped'];
+      const summary = Object.fromEntries([...first.filter((k) => k in rest), ...Object.keys(rest).filter((k) => !first.includes(k))]
+        .map((k) => [k, rest[k]]));
+      const fold = (title, value) => (value === null || value === undefined ? null
+        : el('details', {}, el('summary', {}, title), typeof value === 'string' ? el('pre', { class: 'readme' }, value) : renderValue(value)));
+      box.replaceChildren(...[el('h2', {}, `Checkpoint ${id}`,
+        el('button', { type: 'button', class: 'small-button', onclick: () => { box.hidden = true; } }, 'close')),
+      renderValue(summary),
+      evals?.length
+        ? el('div', {}, el('h3', {}, 'Evaluations: means per noise level, newest first'),
+          renderValue(evals.flatMap((e) => (e.report?.levels ?? []).map((l) => ({
+            file: e.file, noise_deg: l.noise_deg, motions: l.motions?.length, ...l.mean,
+          })))))
+        : el('p', { class: 'muted small' }, 'Not evaluated yet: start an evaluation job for it.'),
+      fold(`Training (${training?.metrics_lines ?? 0} metrics lines; the last)`, training?.last ?? null),
+      fold('Policy', policy),
+      fold('Training configuration', config),
+      fold('README', readme)].filter(Boolean));
       box.scrollIntoView({ block: 'nearest' });
     } catch (e) {
       box.replaceChildren(el('h2', {}, `Checkpoint ${id}`), el('div', { class: 'error-box' }, e.message));
