@@ -106,6 +106,8 @@ fn rollout_streams_frames_takes_live_delta_and_records() {
     );
     assert_eq!(code, 201, "{created}");
     let id = created["id"].as_str().expect("id").to_string();
+    let (code, _) = s.get_bytes(&format!("/api/rollouts/{id}/recording.rrd"));
+    assert_eq!(code, 409, "a recorded rollout that has not played yet is not finished (not 'not recorded')");
     let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{id}/ws"))).expect("connect");
     let first = next_json(&mut ws);
     assert_eq!(first["type"], "frame", "{first}");

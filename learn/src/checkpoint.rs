@@ -365,3 +365,41 @@ fn unique() -> u64 {
     static NEXT: AtomicU64 = AtomicU64::new(0);
     NEXT.fetch_add(1, Ordering::Relaxed)
 }
+
+/// Writes what a shipped checkpoint needs from run `run_dir` into the new folder `out_dir`: the latest
+/// checkpoint's `policy/` (the inference export), its `config.json` (the whole training config) and the run's
+/// `metrics.jsonl`. Nothing of the run is changed; `out_dir` must not exist yet (it is staged under a temporary
+/// name and renamed, so a failed export leaves nothing behind). Returns the checkpoint exported.
+pub fn export(run_dir: &Path, out_dir: &Path) -> Result<PathBuf> {
+    let Some(ckpt) = latest_dir(run_dir)? else {
+        return Err(LearnError::MissingCheckpoint { path: run_dir.to_path_buf(), detail: "no checkpoint yet".into() });
+    };
+    if out_dir.exists() {
+        return Err(LearnError::Invalid(format!("{} already exists; export into a new folder", out_dir.display())));
+    }
+    let name = out_dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let stage = out_dir.with_file_name(format!(".{name}.export-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&stage);
+    let copy = |from: &Path, to: &Path| -> Result<()> {
+        fs::copy(from, to).map_err(LearnError::io(format!("copying {} to {}", from.display(), to.display())))?;
+        sync_file(to)
+    };
+    let result = (|| -> Result<()> {
+        let policy = stage.join(POLICY_DIR);
+        fs::create_dir_all(&policy).map_err(LearnError::io(format!("creating {}", policy.display())))?;
+        for file in [CONFIG_FILE, ACTOR_FILE, NORMALIZER_FILE] {
+            copy(&ckpt.join(POLICY_DIR).join(file), &policy.join(file))?;
+        }
+        copy(&ckpt.join(CONFIG_FILE), &stage.join(CONFIG_FILE))?;
+        let metrics = run_dir.join(crate::trainer::METRICS_FILE);
+        if metrics.is_file() {
+            copy(&metrics, &stage.join(crate::trainer::METRICS_FILE))?;
+        }
+        sync_dir(&stage);
+        fs::rename(&stage, out_dir).map_err(LearnError::io(format!("renaming {} to {}", stage.display(), out_dir.display())))
+    })();
+    if result.is_err() {
+        let _ = fs::remove_dir_all(&stage);
+    }
+    result.map(|()| ckpt)
+}

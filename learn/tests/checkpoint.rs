@@ -181,3 +181,29 @@ fn broken_missing_and_foreign_checkpoints_give_clear_errors() {
     assert!(err.to_string().contains("does not exist"), "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn an_exported_checkpoint_plays_like_its_run_and_never_overwrites() {
+    use ictrl_sim::env::Policy;
+    let bruce = robot("bruce");
+    let out = tmpdir("export-run");
+    train(quick_config("bruce", 1), vec![standing(&bruce, 40, "stand")], &out, false, Arc::new(AtomicBool::new(false)), |_| {})
+        .expect("train");
+    let shipped = tmpdir("export-out").join("bruce-stand");
+    let from = checkpoint::export(&out, &shipped).expect("export");
+    assert_eq!(Some(from), checkpoint::latest_dir(&out).expect("latest"));
+    for f in ["policy/config.json", "policy/actor.bpk", "policy/normalizer.json", "config.json", "metrics.jsonl"] {
+        assert!(shipped.join(f).is_file(), "export has {f}");
+    }
+    assert!(!shipped.join("optimizer.bpk").exists(), "no optimizer state in a shipped checkpoint");
+    let mut a = CheckpointPolicy::load(&out).expect("run policy");
+    let mut b = CheckpointPolicy::load(&shipped).expect("exported policy");
+    let obs: Vec<f32> = (0..a.obs_dim()).map(|i| (i as f32 * 0.37).sin()).collect();
+    assert_eq!(a.act(&obs), b.act(&obs), "the same actions, bit for bit");
+    let before = std::fs::read(shipped.join("policy/actor.bpk")).expect("read");
+    let err = checkpoint::export(&out, &shipped).expect_err("existing folder");
+    assert!(err.to_string().contains("already exists"), "{err}");
+    assert_eq!(std::fs::read(shipped.join("policy/actor.bpk")).expect("read"), before, "nothing overwritten");
+    let err = checkpoint::export(&tmpdir("export-empty"), &shipped.with_file_name("x")).expect_err("no run");
+    assert!(matches!(err, LearnError::MissingCheckpoint { .. }), "{err}");
+}

@@ -72,6 +72,12 @@ fn contains_word(doc_words: &[String], query_word: &str) -> bool {
     })
 }
 
+/// Function words ignored by [`MotionLibrary::search`] when a query has other words.
+const STOP_WORDS: &[&str] = &[
+    "a", "an", "the", "and", "or", "of", "in", "on", "at", "to", "with", "then", "is", "are", "his", "her", "their",
+    "its", "by", "for", "from", "into", "as", "while", "person", "someone",
+];
+
 impl MotionLibrary {
     /// Reads `motions_dir/manifest.json`. The BVH files are read only by [`MotionLibrary::load_clip`].
     pub fn load(motions_dir: &Path) -> Result<Self, LibraryError> {
@@ -176,9 +182,15 @@ impl MotionLibrary {
     /// matches words it begins: `walk` finds `walks`). Clips matching no word are left out; ties are in id
     /// order. A query without words returns every clip (score 0), in id order.
     pub fn search(&self, query: &str) -> Vec<SearchHit<'_>> {
-        let mut query_words: Vec<String> = words(query).collect();
+        let all: Vec<String> = words(query).collect();
+        // Words like "a" or "and" match every description; they count only when the query has nothing else.
+        let content: Vec<String> = all.iter().filter(|w| !STOP_WORDS.contains(&w.as_str())).cloned().collect();
+        let mut query_words = if content.is_empty() { all } else { content };
         query_words.sort();
         query_words.dedup();
+        // One or two words: any match lists a clip. A longer query (a sentence) lists clips that match at
+        // least half of its words, so that "forward" alone does not list every walk.
+        let min_matched = if query_words.len() >= 3 { query_words.len().div_ceil(2) } else { 1 };
         let mut hits: Vec<SearchHit<'_>> = self
             .entries
             .iter()
@@ -187,7 +199,7 @@ impl MotionLibrary {
                 entry,
                 matched_words: query_words.iter().filter(|q| contains_word(doc, q)).count(),
             })
-            .filter(|hit| query_words.is_empty() || hit.matched_words > 0)
+            .filter(|hit| query_words.is_empty() || hit.matched_words >= min_matched)
             .collect();
         // Stable: equal scores keep id order.
         hits.sort_by_key(|hit| std::cmp::Reverse(hit.matched_words));

@@ -108,6 +108,17 @@ fn search_ranks_by_matched_words_then_id() {
 }
 
 #[test]
+fn a_whole_sentence_finds_its_clip_not_every_clip() {
+    let library = common::library();
+    let text = library.get("cmu_05_10").expect("clip").texts[0].clone();
+    let hits = library.search(&text);
+    assert_eq!(hits[0].entry.id, "cmu_05_10", "{text}");
+    assert!(hits.len() < library.list().len() / 2, "'{text}' matched {} of {} clips", hits.len(), library.list().len());
+    // Function words alone still search.
+    assert!(!library.search("a person").is_empty());
+}
+
+#[test]
 fn empty_query_returns_everything_in_id_order() {
     let library = common::library();
     for query in ["", "   ", "?!"] {

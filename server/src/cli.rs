@@ -62,6 +62,15 @@ pub enum Command {
     },
     /// Train a policy with PPO and the automatic priority scheduler (checkpoints, resumable).
     Train(TrainArgs),
+    /// Copy a run's latest policy, training config and metrics into a new folder (a checkpoint to ship).
+    Export {
+        /// The run directory (of `ictrl train` or a job).
+        #[arg(long)]
+        run: PathBuf,
+        /// The new checkpoint folder, e.g. checkpoints/bruce-walk.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Evaluate a checkpoint or the zero-residual baseline (SPEC §9 metrics).
     Eval(EvalArgs),
     /// Hold a robot's default pose under PD on flat ground and report whether it stays up.

@@ -142,6 +142,9 @@ impl Session {
         let env = ImitationEnv::new(inputs.template.clone(), config)?;
         let (frames_tx, _) = broadcast::channel(64);
         let (tx, rx) = channel();
+        // A recorded rollout is "recording" from the start (its file is ready once it has ended), so its
+        // download answers 409 "not finished", never 404, before the first viewer connects.
+        let recording_path = spec.record.then(|| inputs.recording_dir.join(format!("{id}.rrd")));
         let session = Arc::new(Self {
             id,
             frames_tx,
@@ -149,10 +152,11 @@ impl Session {
             status: Mutex::new(RolloutStatus {
                 state: "waiting".into(),
                 frames: inputs.track.len(),
+                recording: recording_path.is_some(),
                 ..Default::default()
             }),
             started: AtomicBool::new(false),
-            recording_path: Mutex::new(None),
+            recording_path: Mutex::new(recording_path),
             recording_dir: inputs.recording_dir.clone(),
             spec: Mutex::new(spec),
         });

@@ -169,7 +169,10 @@ pub async fn rollouts_recording(State(state): State<AppState>, Path(id): Path<St
     let Some(path) = path else {
         return Err(AppError::not_found(format!("rollout '{id}' is not recorded (create it with \"record\": true)")));
     };
-    let recording = session.status.lock().map(|s| s.recording).unwrap_or(true);
+    let (recording, failed) = session.status.lock().map(|s| (s.recording, s.error.clone())).unwrap_or((true, None));
+    if let Some(error) = failed {
+        return Err(AppError::Conflict(format!("rollout '{id}' failed, so its recording is incomplete: {error}")));
+    }
     if recording {
         return Err(AppError::Conflict(format!("rollout '{id}' is still recording; it is ready when it ends")));
     }

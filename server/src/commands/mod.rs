@@ -30,6 +30,11 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Record { rollout, out }) => rollout::record(&data()?, &rollout, &out),
         Some(Command::Train(args)) => train::train(&data()?, &args),
         Some(Command::Eval(args)) => train::eval(&data()?, &args),
+        Some(Command::Export { run, out }) => {
+            let ckpt = ictrl_learn::checkpoint::export(&run, &out)?;
+            println!("exported {} to {}", ckpt.display(), out.display());
+            Ok(())
+        }
         Some(Command::Bench(BenchCommand::Retarget { robot, json })) => retarget::bench(&data()?, &robot, json),
         Some(Command::Bench(BenchCommand::Env { robot, motion, envs, seconds, json })) => {
             bench::env(&data()?, &robot, &motion, envs, seconds, json)
