@@ -41,11 +41,17 @@ pub struct ApsConfig {
     /// Start motions at a random frame (Algorithm 1 line 3). False starts every motion at frame 0, so each
     /// episode plays a whole motion (default true).
     pub random_start: bool,
+    /// Fraction of episodes that start at a uniformly random frame of their motion instead of at `S_j`
+    /// (DeepMimic's reference state initialisation, not part of Algorithm 1; default 0, i.e. APS alone). Such
+    /// an episode changes no `N`, `P` or `S` when it reaches the end. Ours: with one short motion, Algorithm 1
+    /// trains every episode from the same `S_j` and a policy learns the clip one stride at a time; random
+    /// starts let it practise every part of the clip at once.
+    pub rsi_fraction: f64,
 }
 
 impl Default for ApsConfig {
     fn default() -> Self {
-        Self { epsilon: 0.1, recompute_all: false, random_start: true }
+        Self { epsilon: 0.1, recompute_all: false, random_start: true, rsi_fraction: 0.0 }
     }
 }
 
@@ -53,6 +59,9 @@ impl ApsConfig {
     pub fn validate(&self) -> Result<()> {
         if !(self.epsilon.is_finite() && self.epsilon > 0.0) {
             return Err(LearnError::Invalid(format!("APS epsilon must be a positive number, got {}", self.epsilon)));
+        }
+        if !(self.rsi_fraction.is_finite() && (0.0..=1.0).contains(&self.rsi_fraction)) {
+            return Err(LearnError::Invalid(format!("rsi_fraction must be between 0 and 1, got {}", self.rsi_fraction)));
         }
         Ok(())
     }
@@ -167,6 +176,25 @@ impl Aps {
         self.motions[i].start_frame
     }
 
+    /// Where the next episode of motion `i` starts, and whether it is a random start (see
+    /// [`ApsConfig::rsi_fraction`]) rather than the APS clip `C_i`.
+    pub fn episode_start(&mut self, i: usize) -> (usize, bool) {
+        let rsi = self.config.rsi_fraction;
+        if rsi > 0.0 && self.rng.random::<f64>() < rsi {
+            (self.rng.random_range(0..self.motions[i].frames - 1), true)
+        } else {
+            (self.motions[i].start_frame, false)
+        }
+    }
+
+    /// Changes the share of random-start episodes (e.g. when a resumed run adds them).
+    pub fn set_rsi_fraction(&mut self, fraction: f64) -> Result<()> {
+        let config = ApsConfig { rsi_fraction: fraction, ..self.config.clone() };
+        config.validate()?;
+        self.config = config;
+        Ok(())
+    }
+
     /// Samples a motion with probability proportional to `P_j + ε`.
     pub fn sample(&mut self) -> usize {
         let eps = self.config.epsilon;
@@ -221,6 +249,27 @@ mod tests {
 
     fn motions(lens: &[usize]) -> Vec<(String, usize)> {
         lens.iter().enumerate().map(|(i, &l)| (format!("m{i}"), l)).collect()
+    }
+
+    #[test]
+    fn random_starts_cover_the_motion_and_leave_the_schedule_alone() {
+        let mut aps = Aps::new(&motions(&[100]), ApsConfig::default(), 3).expect("aps");
+        let s = aps.start_frame(0);
+        for _ in 0..200 {
+            assert_eq!(aps.episode_start(0), (s, false), "rsi 0: always the APS clip");
+        }
+        aps.set_rsi_fraction(1.0).expect("rsi 1");
+        let starts: Vec<usize> = (0..2000).map(|_| aps.episode_start(0)).map(|(f, rsi)| {
+            assert!(rsi);
+            f
+        }).collect();
+        assert!(starts.iter().all(|&f| f < 99), "a start leaves a frame to track");
+        assert!(starts.iter().min() < Some(&10) && starts.iter().max() > Some(&89), "spread over the motion");
+        assert_eq!(aps.start_frame(0), s, "S unchanged");
+        aps.set_rsi_fraction(0.5).expect("rsi 0.5");
+        let random = (0..4000).filter(|_| aps.episode_start(0).1).count();
+        assert!((1800..2200).contains(&random), "about half: {random}");
+        assert!(aps.set_rsi_fraction(1.5).is_err() && aps.set_rsi_fraction(f64::NAN).is_err());
     }
 
     #[test]

@@ -21,6 +21,8 @@ use crate::rng::{derive_seed, stream};
 struct Slot {
     motion: usize,
     start_frame: usize,
+    /// The episode started at a random frame, not at the APS clip start.
+    random_start: bool,
     episode_return: f64,
     episode_length: usize,
 }
@@ -119,7 +121,7 @@ impl TrainEnvs {
         };
         let slots = motions
             .iter()
-            .map(|&m| Slot { motion: m, start_frame: 0, episode_return: 0.0, episode_length: 0 })
+            .map(|&m| Slot { motion: m, start_frame: 0, random_start: false, episode_return: 0.0, episode_length: 0 })
             .collect();
         let mut me = Self {
             envs: VecEnv::new(envs),
@@ -195,7 +197,9 @@ impl TrainEnvs {
                 // Algorithm 1: nothing changes on failure; the same clip is tried again.
             } else {
                 batch.final_critic_obs[e] = Some(out.critic_obs);
-                if let ClipEnd::Completed { next } = self.aps.on_clip_end(slot.motion, slot.start_frame) {
+                if slot.random_start {
+                    // Not an APS clip: the scheduler is not told.
+                } else if let ClipEnd::Completed { next } = self.aps.on_clip_end(slot.motion, slot.start_frame) {
                     slot.motion = next;
                 }
             }
@@ -213,7 +217,7 @@ impl TrainEnvs {
         let mut plan: Vec<Option<(Arc<Track>, usize, u64)>> = vec![None; self.num_envs()];
         for &e in which {
             let slot = &mut self.slots[e];
-            slot.start_frame = self.aps.start_frame(slot.motion);
+            (slot.start_frame, slot.random_start) = self.aps.episode_start(slot.motion);
             slot.episode_return = 0.0;
             slot.episode_length = 0;
             let seed = derive_seed(self.run_seed, stream::EPISODES, self.episodes_started);

@@ -10,7 +10,8 @@
 //!   iteration.
 //! - `resume`: continue the run in `out_dir` from its latest checkpoint (step counter, APS, normalisers,
 //!   optimizer, random streams). The saved config is used, except `budget`, `checkpoint_every`,
-//!   `keep_checkpoints` and `data_dir`, which come from `config`; robot and motions must match.
+//!   `keep_checkpoints`, `data_dir` and `aps.rsi_fraction`, which come from `config` (so a resumed run can
+//!   add random-start episodes); robot and motions must match.
 //!   Without `resume`, `out_dir` must not hold a run yet.
 //! - `cancel`: raise it (Ctrl-C, the server's cancel) to stop within about a second; the run writes a
 //!   checkpoint and returns normally with [`StopReason::Cancelled`].
@@ -148,6 +149,7 @@ pub fn train(
             });
         }
         let run_config = TrainConfig {
+            aps: crate::aps::ApsConfig { rsi_fraction: config.aps.rsi_fraction, ..saved.aps.clone() },
             budget: config.budget.clone(),
             checkpoint_every: config.checkpoint_every,
             keep_checkpoints: config.keep_checkpoints,
@@ -161,7 +163,8 @@ pub fn train(
             &run_config.critic_config(critic_dim),
             &device,
         )?;
-        let aps = Aps::from_state(ckpt.state.aps.clone(), &motions)?;
+        let mut aps = Aps::from_state(ckpt.state.aps.clone(), &motions)?;
+        aps.set_rsi_fraction(run_config.aps.rsi_fraction)?;
         truncate_metrics(out_dir, ckpt.state.iteration)?;
         (run_config, ppo, aps, ckpt.state)
     } else {

@@ -183,6 +183,10 @@ pub struct TrainArgs {
     pub delta: DeltaArgs,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Fraction of episodes started at a random frame instead of the APS clip start (0..1, default 0; on
+    /// --resume the run's own value unless given).
+    #[arg(long)]
+    pub rsi: Option<f64>,
     /// Parallel environments (default from the PPO config).
     #[arg(long)]
     pub envs: Option<usize>,

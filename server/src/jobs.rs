@@ -96,6 +96,9 @@ pub struct TrainSpec {
     pub num_steps: Option<usize>,
     /// Checkpoint every this many iterations (default 10).
     pub checkpoint_every: Option<u64>,
+    /// Fraction of episodes started at a random frame instead of the APS clip start (default 0; a resumed
+    /// run keeps its own unless given).
+    pub rsi: Option<f64>,
 }
 
 /// An evaluation job: the options of `ictrl eval`.
@@ -476,6 +479,13 @@ fn train_config(state: &AppState, t: &TrainSpec, motions: &[String]) -> ApiResul
         config.ppo.num_steps = n;
         config.ppo.num_minibatches = config.ppo.num_minibatches.min(config.ppo.batch_size());
     }
+    config.aps.rsi_fraction = match (t.rsi, t.resume, &t.name) {
+        (Some(f), _, _) => f,
+        (None, true, Some(name)) => ictrl_learn::checkpoint::load(&state.inner.config.checkpoints_dir.join(name))
+            .map(|c| c.config.aps.rsi_fraction)
+            .unwrap_or(0.0),
+        _ => 0.0,
+    };
     if let Some(k) = t.checkpoint_every {
         if k == 0 {
             return Err(AppError::bad("checkpoint_every must be at least 1"));

@@ -83,6 +83,11 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
     if let Some(n) = args.envs {
         config.ppo.num_envs = n;
     }
+    config.aps.rsi_fraction = match args.rsi {
+        Some(f) => f,
+        None if args.resume => ictrl_learn::checkpoint::load(&args.out)?.config.aps.rsi_fraction,
+        None => 0.0,
+    };
     config.validate()?;
     eprintln!("retargeting {} motion(s) onto {} ...", ids.len(), robot.name());
     let tracks = tracks(data, &robot, &ids)?;
