@@ -79,6 +79,9 @@ pub struct TrainState {
     pub aps: ApsState,
     pub action_rng: RngState,
     pub minibatch_rng: RngState,
+    /// The current learning rate when it adapts to the KL ([`crate::PpoConfig::desired_kl`]).
+    #[serde(default)]
+    pub adaptive_lr: Option<f64>,
 }
 
 /// `policy/config.json`: what an inference user needs to know about a policy.

@@ -63,6 +63,11 @@ pub struct PpoConfig {
     pub max_grad_norm: f64,
     /// Stop the epochs of an update once the approximate KL exceeds this (default 0.05; `null` disables).
     pub target_kl: Option<f64>,
+    /// Adapt the learning rate to keep each update's KL near this ([`crate::trainer::adapt_learning_rate`],
+    /// rsl_rl's rule; default `null`: the constant `learning_rate`). Measured on BRUCE walking: with the
+    /// constant 3e-4, the policy's σ shrank over 2M steps until updates reached KL 0.05–0.1 and a clip
+    /// fraction of 0.4, and the run collapsed (KL 2–60, return 29 → 5 within 40 iterations).
+    pub desired_kl: Option<f64>,
     /// Scale rewards by the running std of the discounted return (default true).
     pub norm_reward: bool,
     /// Clip of normalised observations (default 10).
@@ -89,6 +94,7 @@ impl Default for PpoConfig {
             vf_coef: 0.5,
             max_grad_norm: 0.5,
             target_kl: Some(0.05),
+            desired_kl: None,
             norm_reward: true,
             obs_clip: 10.0,
             reward_clip: 10.0,
@@ -151,6 +157,11 @@ impl PpoConfig {
             && !(kl.is_finite() && kl > 0.0)
         {
             return bad(format!("target_kl must be a positive number or null, got {kl}"));
+        }
+        if let Some(kl) = self.desired_kl
+            && !(kl.is_finite() && kl > 0.0)
+        {
+            return bad(format!("desired_kl must be a positive number or null, got {kl}"));
         }
         Ok(())
     }

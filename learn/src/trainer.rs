@@ -10,8 +10,8 @@
 //!   iteration.
 //! - `resume`: continue the run in `out_dir` from its latest checkpoint (step counter, APS, normalisers,
 //!   optimizer, random streams). The saved config is used, except `budget`, `checkpoint_every`,
-//!   `keep_checkpoints`, `data_dir` and `aps.rsi_fraction`, which come from `config` (so a resumed run can
-//!   add random-start episodes); robot and motions must match.
+//!   `keep_checkpoints`, `data_dir`, `aps.rsi_fraction` and `ppo.desired_kl`, which come from `config` (so a
+//!   resumed run can add random-start episodes or an adaptive learning rate); robot and motions must match.
 //!   Without `resume`, `out_dir` must not hold a run yet.
 //! - `cancel`: raise it (Ctrl-C, the server's cancel) to stop within about a second; the run writes a
 //!   checkpoint and returns normally with [`StopReason::Cancelled`].
@@ -150,6 +150,7 @@ pub fn train(
         }
         let run_config = TrainConfig {
             aps: crate::aps::ApsConfig { rsi_fraction: config.aps.rsi_fraction, ..saved.aps.clone() },
+            ppo: crate::config::PpoConfig { desired_kl: config.ppo.desired_kl, ..saved.ppo.clone() },
             budget: config.budget.clone(),
             checkpoint_every: config.checkpoint_every,
             keep_checkpoints: config.keep_checkpoints,
@@ -196,6 +197,7 @@ pub fn train(
             aps: aps.state(),
             action_rng: RngState::capture(&ppo.action_rng),
             minibatch_rng: RngState::capture(&ppo.minibatch_rng),
+            adaptive_lr: None,
         };
         (run_config, ppo, aps, state)
     };
@@ -228,10 +230,16 @@ pub fn train(
         if cancel.load(std::sync::atomic::Ordering::Relaxed) {
             break StopReason::Cancelled;
         }
-        let lr = learning_rate(&run_config, state.global_step, minutes);
+        let lr = match run_config.ppo.desired_kl {
+            Some(_) => state.adaptive_lr.unwrap_or(run_config.ppo.learning_rate),
+            None => learning_rate(&run_config, state.global_step, minutes),
+        };
         let Some(stats) = ppo.iterate(&mut envs, lr, &cancel)? else { break StopReason::Cancelled };
         state.iteration += 1;
         state.global_step += stats.env_steps as u64;
+        if let Some(desired) = run_config.ppo.desired_kl {
+            state.adaptive_lr = Some(adapt_learning_rate(lr, stats.update.approx_kl, desired));
+        }
         state.elapsed_s = elapsed_before + start.elapsed().as_secs_f64();
         let mut log = iteration_log(&state, &stats, &envs, lr, start.elapsed().as_secs_f64(), first_step);
         if state.iteration % run_config.checkpoint_every == 0 || stats.cancelled {
@@ -261,6 +269,20 @@ pub fn train(
         sps: (state.global_step - first_step) as f64 / secs,
         last: last_log,
     })
+}
+
+/// rsl_rl's KL-adaptive rule (as in legged_gym), applied once per iteration: shrink the learning rate by 1.5
+/// when the update's KL exceeded twice the desired KL, grow it by 1.5 when it stayed under half, within
+/// [1e-5, 1e-2]. A NaN KL shrinks it.
+pub fn adapt_learning_rate(lr: f64, kl: f64, desired: f64) -> f64 {
+    let next = if !(kl <= 2.0 * desired) {
+        lr / 1.5
+    } else if kl < desired / 2.0 {
+        lr * 1.5
+    } else {
+        lr
+    };
+    next.clamp(1e-5, 1e-2)
 }
 
 /// The learning rate for this iteration: constant, or linearly annealed over the budget.
@@ -405,4 +427,19 @@ pub fn read_metrics(run_dir: &Path) -> Result<Vec<MetricsLine>> {
         .filter(|l| !l.trim().is_empty())
         .map(|l| serde_json::from_str::<MetricsLine>(l).map_err(|e| checkpoint::record_error(&path, e)))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::adapt_learning_rate;
+
+    #[test]
+    fn the_learning_rate_follows_the_kl() {
+        assert_eq!(adapt_learning_rate(3e-4, 0.05, 0.01), 3e-4 / 1.5, "too large a step shrinks it");
+        assert_eq!(adapt_learning_rate(3e-4, 0.001, 0.01), 3e-4 * 1.5, "too small a step grows it");
+        assert_eq!(adapt_learning_rate(3e-4, 0.012, 0.01), 3e-4, "near the target it stays");
+        assert_eq!(adapt_learning_rate(3e-4, f64::NAN, 0.01), 3e-4 / 1.5, "NaN shrinks it");
+        assert_eq!(adapt_learning_rate(1e-5, 1.0, 0.01), 1e-5, "floor");
+        assert_eq!(adapt_learning_rate(1e-2, 0.0, 0.01), 1e-2, "ceiling");
+    }
 }

@@ -65,6 +65,7 @@ fn a_restored_learner_continues_bit_exactly() {
         aps: envs.aps().state(),
         action_rng: RngState::capture(&ppo.action_rng),
         minibatch_rng: RngState::capture(&ppo.minibatch_rng),
+        adaptive_lr: Some(2e-4),
     };
     let out = tmpdir("roundtrip");
     let joints: Vec<String> = bruce.model.joints.iter().map(|j| j.name.clone()).collect();

@@ -187,6 +187,13 @@ pub struct TrainArgs {
     /// --resume the run's own value unless given).
     #[arg(long)]
     pub rsi: Option<f64>,
+    /// Adapt the learning rate to keep each update's KL near this (rsl_rl's rule; default: constant
+    /// learning rate; on --resume the run's own setting unless given).
+    #[arg(long)]
+    pub desired_kl: Option<f64>,
+    /// Complete checkpoints kept in the run directory (default 2).
+    #[arg(long)]
+    pub keep_checkpoints: Option<usize>,
     /// Parallel environments (default from the PPO config).
     #[arg(long)]
     pub envs: Option<usize>,

@@ -99,6 +99,9 @@ pub struct TrainSpec {
     /// Fraction of episodes started at a random frame instead of the APS clip start (default 0; a resumed
     /// run keeps its own unless given).
     pub rsi: Option<f64>,
+    /// Adapt the learning rate to keep each update's KL near this (default: constant learning rate; a
+    /// resumed run keeps its own unless given).
+    pub desired_kl: Option<f64>,
 }
 
 /// An evaluation job: the options of `ictrl eval`.
@@ -479,13 +482,12 @@ fn train_config(state: &AppState, t: &TrainSpec, motions: &[String]) -> ApiResul
         config.ppo.num_steps = n;
         config.ppo.num_minibatches = config.ppo.num_minibatches.min(config.ppo.batch_size());
     }
-    config.aps.rsi_fraction = match (t.rsi, t.resume, &t.name) {
-        (Some(f), _, _) => f,
-        (None, true, Some(name)) => ictrl_learn::checkpoint::load(&state.inner.config.checkpoints_dir.join(name))
-            .map(|c| c.config.aps.rsi_fraction)
-            .unwrap_or(0.0),
-        _ => 0.0,
+    let saved = match (t.resume, &t.name) {
+        (true, Some(name)) => ictrl_learn::checkpoint::load(&state.inner.config.checkpoints_dir.join(name)).ok(),
+        _ => None,
     };
+    config.aps.rsi_fraction = t.rsi.or(saved.as_ref().map(|c| c.config.aps.rsi_fraction)).unwrap_or(0.0);
+    config.ppo.desired_kl = t.desired_kl.or(saved.as_ref().and_then(|c| c.config.ppo.desired_kl));
     if let Some(k) = t.checkpoint_every {
         if k == 0 {
             return Err(AppError::bad("checkpoint_every must be at least 1"));

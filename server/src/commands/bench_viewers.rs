@@ -125,6 +125,7 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
             num_steps: None,
             checkpoint_every: Some(1_000_000),
             rsi: None,
+            desired_kl: None,
         });
         let job = state.inner.jobs.start(&state, spec)?;
         // Let it reach its first iteration so the viewers compete with a running trainer.

@@ -83,11 +83,12 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
     if let Some(n) = args.envs {
         config.ppo.num_envs = n;
     }
-    config.aps.rsi_fraction = match args.rsi {
-        Some(f) => f,
-        None if args.resume => ictrl_learn::checkpoint::load(&args.out)?.config.aps.rsi_fraction,
-        None => 0.0,
-    };
+    let saved = if args.resume { Some(ictrl_learn::checkpoint::load(&args.out)?.config) } else { None };
+    config.aps.rsi_fraction = args.rsi.or(saved.as_ref().map(|c| c.aps.rsi_fraction)).unwrap_or(0.0);
+    config.ppo.desired_kl = args.desired_kl.or(saved.as_ref().and_then(|c| c.ppo.desired_kl));
+    if let Some(k) = args.keep_checkpoints {
+        config.keep_checkpoints = k;
+    }
     config.validate()?;
     eprintln!("retargeting {} motion(s) onto {} ...", ids.len(), robot.name());
     let tracks = tracks(data, &robot, &ids)?;
