@@ -369,14 +369,26 @@ fn unique() -> u64 {
     NEXT.fetch_add(1, Ordering::Relaxed)
 }
 
-/// Writes what a shipped checkpoint needs from run `run_dir` into the new folder `out_dir`: the latest
-/// checkpoint's `policy/` (the inference export), its `config.json` (the whole training config) and the run's
-/// `metrics.jsonl`. Nothing of the run is changed; `out_dir` must not exist yet (it is staged under a temporary
-/// name and renamed, so a failed export leaves nothing behind). Returns the checkpoint exported.
-pub fn export(run_dir: &Path, out_dir: &Path) -> Result<PathBuf> {
-    let Some(ckpt) = latest_dir(run_dir)? else {
-        return Err(LearnError::MissingCheckpoint { path: run_dir.to_path_buf(), detail: "no checkpoint yet".into() });
+/// Writes what a shipped checkpoint needs into the new folder `out_dir`: the checkpoint's `policy/` (the
+/// inference export), its `config.json` (the whole training config) and the run's `metrics.jsonl` up to the
+/// checkpoint's iteration. `from` is a run directory (its latest checkpoint is exported) or one `ckpt-…`
+/// directory inside a run. Nothing of the run is changed; `out_dir` must not exist yet (it is staged under a
+/// temporary name and renamed, so a failed export leaves nothing behind). Returns the checkpoint exported.
+pub fn export(from: &Path, out_dir: &Path) -> Result<PathBuf> {
+    let (ckpt, run_dir) = if from.join(LATEST_FILE).is_file() {
+        let Some(ckpt) = latest_dir(from)? else {
+            return Err(LearnError::MissingCheckpoint { path: from.to_path_buf(), detail: "no checkpoint yet".into() });
+        };
+        (ckpt, from.to_path_buf())
+    } else if from.join(STATE_FILE).is_file() && from.join(POLICY_DIR).join(CONFIG_FILE).is_file() {
+        (from.to_path_buf(), from.parent().map(Path::to_path_buf).unwrap_or_default())
+    } else {
+        return Err(LearnError::MissingCheckpoint {
+            path: from.to_path_buf(),
+            detail: format!("neither a run ({LATEST_FILE}) nor a checkpoint ({STATE_FILE} and {POLICY_DIR}/)"),
+        });
     };
+    let iteration = read_json::<TrainState>(&ckpt.join(STATE_FILE))?.iteration;
     if out_dir.exists() {
         return Err(LearnError::Invalid(format!("{} already exists; export into a new folder", out_dir.display())));
     }
@@ -394,9 +406,21 @@ pub fn export(run_dir: &Path, out_dir: &Path) -> Result<PathBuf> {
             copy(&ckpt.join(POLICY_DIR).join(file), &policy.join(file))?;
         }
         copy(&ckpt.join(CONFIG_FILE), &stage.join(CONFIG_FILE))?;
-        let metrics = run_dir.join(crate::trainer::METRICS_FILE);
-        if metrics.is_file() {
-            copy(&metrics, &stage.join(crate::trainer::METRICS_FILE))?;
+        if run_dir.join(crate::trainer::METRICS_FILE).is_file() {
+            // The lines of the run up to this checkpoint (a run goes on after the checkpoint it ships).
+            let lines: Vec<serde_json::Value> = crate::trainer::read_metrics(&run_dir)?
+                .into_iter()
+                .filter(|l| l.iteration <= iteration)
+                .map(|l| serde_json::to_value(l).map_err(|e| LearnError::Invalid(e.to_string())))
+                .collect::<Result<_>>()?;
+            let path = stage.join(crate::trainer::METRICS_FILE);
+            let mut text = String::new();
+            for l in lines {
+                text.push_str(&l.to_string());
+                text.push('\n');
+            }
+            fs::write(&path, text).map_err(LearnError::io(format!("writing {}", path.display())))?;
+            sync_file(&path)?;
         }
         sync_dir(&stage);
         fs::rename(&stage, out_dir).map_err(LearnError::io(format!("renaming {} to {}", stage.display(), out_dir.display())))

@@ -237,6 +237,9 @@ pub struct StandArgs {
     /// Simulated seconds.
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// Replace the robot's physics solver iterations (to check whether it still stands).
+    #[arg(long)]
+    pub solver_iterations: Option<usize>,
     #[arg(long)]
     pub json: bool,
 }
@@ -261,6 +264,9 @@ pub enum BenchCommand {
         envs: usize,
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
+        /// Replace the robot's physics solver iterations (to measure the cost of the setting).
+        #[arg(long)]
+        solver_iterations: Option<usize>,
         #[arg(long)]
         json: bool,
     },
@@ -284,6 +290,9 @@ pub enum BenchCommand {
         /// Wall-clock seconds to run.
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
+        /// Replace the robot's physics solver iterations (to measure the cost of the setting).
+        #[arg(long)]
+        solver_iterations: Option<usize>,
         #[arg(long)]
         json: bool,
     },

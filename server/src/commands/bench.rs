@@ -3,17 +3,23 @@
 use std::sync::Arc;
 
 use anyhow::{Result, bail};
-use ictrl_robots::{DataDir, Robot};
+use ictrl_robots::DataDir;
 use ictrl_sim::physics::RobotTemplate;
 
 /// Checks the common benchmark options and loads the robot.
-fn prepare(data: &DataDir, robot: &str, envs: usize, seconds: f64) -> Result<(f64, Arc<RobotTemplate>)> {
+fn prepare(
+    data: &DataDir,
+    robot: &str,
+    envs: usize,
+    seconds: f64,
+    solver_iterations: Option<usize>,
+) -> Result<(f64, Arc<RobotTemplate>)> {
     if envs == 0 {
         bail!("--envs must be at least 1");
     }
     let seconds = super::positive("seconds", seconds)?;
     warn_if_debug();
-    let robot = Arc::new(Robot::load(data, robot)?);
+    let robot = super::load_robot(data, robot, solver_iterations)?;
     Ok((seconds, Arc::new(RobotTemplate::new(robot)?)))
 }
 
@@ -24,8 +30,8 @@ pub fn warn_if_debug() {
     }
 }
 
-pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, json: bool) -> Result<()> {
-    let (seconds, template) = prepare(data, robot, envs, seconds)?;
+pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, solver_iterations: Option<usize>, json: bool) -> Result<()> {
+    let (seconds, template) = prepare(data, robot, envs, seconds, solver_iterations)?;
     let report = ictrl_sim::bench_sim(&template, envs, seconds)?;
     if json {
         return super::print_json(&report);
@@ -37,8 +43,16 @@ pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, json: bool) -
     Ok(())
 }
 
-pub fn env(data: &DataDir, robot: &str, motion: &str, envs: usize, seconds: f64, json: bool) -> Result<()> {
-    let (seconds, template) = prepare(data, robot, envs, seconds)?;
+pub fn env(
+    data: &DataDir,
+    robot: &str,
+    motion: &str,
+    envs: usize,
+    seconds: f64,
+    solver_iterations: Option<usize>,
+    json: bool,
+) -> Result<()> {
+    let (seconds, template) = prepare(data, robot, envs, seconds, solver_iterations)?;
     let robot = template.robot.clone();
     let store = crate::references::ReferenceStore::new(Arc::new(ictrl_motions::MotionLibrary::load(&data.motions_dir())?))?;
     let track = store.get(&robot, motion)?.track.clone();

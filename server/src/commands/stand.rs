@@ -3,14 +3,14 @@
 use std::sync::Arc;
 
 use anyhow::Result;
-use ictrl_robots::{DataDir, Robot};
+use ictrl_robots::DataDir;
 use ictrl_sim::physics::RobotTemplate;
 
 use crate::cli::StandArgs;
 
 pub fn run(data: &DataDir, args: &StandArgs) -> Result<()> {
     let seconds = super::positive("seconds", args.seconds)?;
-    let robot = Arc::new(Robot::load(data, &args.robot)?);
+    let robot = super::load_robot(data, &args.robot, args.solver_iterations)?;
     let template = Arc::new(RobotTemplate::new(robot)?);
     let report = ictrl_sim::stand(&template, seconds)?;
     if args.json {

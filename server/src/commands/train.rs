@@ -153,13 +153,14 @@ pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
     for level in &report.levels {
         let m = &level.mean;
         println!(
-            "σ = {:>4.1}°: living {:>5.1} %  success {:>5.1} %  style {:.3} m  root {:.3} m  root rot {:.1}°  ({} rollouts)",
+            "σ = {:>4.1}°: living {:>5.1} %  success {:>5.1} %  style {:.3} m  root {:.3} m  root rot {:.1}°  {:.1} steps  ({} rollouts)",
             level.noise_deg,
             100.0 * m.living_rate,
             100.0 * m.success_rate,
             m.style_dist_m,
             m.root_pos_dist_m,
             m.root_rot_dist_deg,
+            m.frames_mean,
             m.rollouts
         );
     }

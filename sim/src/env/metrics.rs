@@ -100,6 +100,10 @@ pub struct MetricsSummary {
     pub root_pos_dist_m: f64,
     pub root_rot_dist_deg: f64,
     pub reward_mean: f64,
+    /// Mean policy steps played before the rollout ended (a fall, or the end of the motion): how far a
+    /// policy that still falls gets.
+    #[serde(default)]
+    pub frames_mean: f64,
 }
 
 impl MetricsSummary {
@@ -114,6 +118,7 @@ impl MetricsSummary {
             root_pos_dist_m: mean(|r| r.root_pos_dist_m),
             root_rot_dist_deg: mean(|r| r.root_rot_dist_deg),
             reward_mean: mean(|r| r.reward_mean),
+            frames_mean: mean(|r| r.frames as f64),
         }
     }
 }
