@@ -89,9 +89,7 @@ fn bad_inputs_get_documented_errors_and_the_server_keeps_serving() {
     }
     let (code, reply) = s.post_raw("/api/rollouts", "{\"robot\": \"bruce\",");
     assert_eq!(code, 400, "{reply}");
-    let big = format!("{{\"robot\": \"{}\"}}", "x".repeat(100_000));
-    let (code, _) = s.post_raw("/api/rollouts", &big);
-    assert_eq!(code, 413);
+    assert_eq!(s.post_declared_length("/api/rollouts", 100_000), 413, "a body over 64 KiB is refused");
     let (code, _) = s.get("/api/robots");
     assert_eq!(code, 200, "still serving");
 }

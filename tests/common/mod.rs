@@ -72,6 +72,21 @@ impl Server {
         }
     }
 
+    /// POSTs a JSON request that declares a body of `len` bytes but sends none, and returns the status. (Sending a
+    /// real oversize body races the server's early 413 and close against the client's write.)
+    pub fn post_declared_length(&self, path: &str, len: usize) -> u16 {
+        use std::io::{Read, Write};
+        let addr = self.url.trim_start_matches("http://");
+        let mut tcp = std::net::TcpStream::connect(addr).expect("connect");
+        tcp.set_read_timeout(Some(Duration::from_secs(30))).expect("timeout");
+        write!(tcp, "POST {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {len}\r\n\r\n")
+            .expect("write head");
+        let mut buf = [0u8; 512];
+        let n = tcp.read(&mut buf).expect("read the response");
+        let head = String::from_utf8_lossy(&buf[..n]);
+        head.split_whitespace().nth(1).and_then(|c| c.parse().ok()).unwrap_or_else(|| panic!("no status in {head}"))
+    }
+
     /// Sends SIGTERM (what a service manager or Ctrl-C does) and waits for the server to exit.
     pub fn terminate(&mut self) -> std::process::ExitStatus {
         let pid = self.child.id().to_string();
