@@ -89,7 +89,7 @@ fn bad_inputs_get_documented_errors_and_the_server_keeps_serving() {
     }
     let (code, reply) = s.post_raw("/api/rollouts", "{\"robot\": \"bruce\",");
     assert_eq!(code, 400, "{reply}");
-    assert_eq!(s.post_declared_length("/api/rollouts", 100_000), 413, "a body over 64 KiB is refused");
+    assert_eq!(s.post_oversize("/api/rollouts", 100_000), 413, "a body over 64 KiB is refused");
     let (code, _) = s.get("/api/robots");
     assert_eq!(code, 200, "still serving");
 }

@@ -72,19 +72,35 @@ impl Server {
         }
     }
 
-    /// POSTs a JSON request that declares a body of `len` bytes but sends none, and returns the status. (Sending a
-    /// real oversize body races the server's early 413 and close against the client's write.)
-    pub fn post_declared_length(&self, path: &str, len: usize) -> u16 {
+    /// POSTs `len` bytes of body over a raw connection and returns the status of the reply. The server may
+    /// answer (413) and close before the body is written, so write errors are ignored and the reply is read
+    /// regardless; up to three attempts, since a reset can discard a reply already sent.
+    pub fn post_oversize(&self, path: &str, len: usize) -> u16 {
         use std::io::{Read, Write};
         let addr = self.url.trim_start_matches("http://");
-        let mut tcp = std::net::TcpStream::connect(addr).expect("connect");
-        tcp.set_read_timeout(Some(Duration::from_secs(30))).expect("timeout");
-        write!(tcp, "POST {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {len}\r\n\r\n")
-            .expect("write head");
-        let mut buf = [0u8; 512];
-        let n = tcp.read(&mut buf).expect("read the response");
-        let head = String::from_utf8_lossy(&buf[..n]);
-        head.split_whitespace().nth(1).and_then(|c| c.parse().ok()).unwrap_or_else(|| panic!("no status in {head}"))
+        let body = vec![b' '; len];
+        let mut last = String::new();
+        for _ in 0..3 {
+            let mut tcp = std::net::TcpStream::connect(addr).expect("connect");
+            tcp.set_read_timeout(Some(Duration::from_secs(20))).expect("timeout");
+            let head = format!(
+                "POST {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {len}\r\n\r\n"
+            );
+            let _ = tcp.write_all(head.as_bytes()).and_then(|()| tcp.write_all(&body));
+            let mut buf = [0u8; 512];
+            match tcp.read(&mut buf) {
+                Ok(n) if n > 0 => {
+                    let reply = String::from_utf8_lossy(&buf[..n]).to_string();
+                    if let Some(code) = reply.split_whitespace().nth(1).and_then(|c| c.parse().ok()) {
+                        return code;
+                    }
+                    last = reply;
+                }
+                Ok(_) => last = "connection closed without a reply".into(),
+                Err(e) => last = e.to_string(),
+            }
+        }
+        panic!("no reply to an oversize POST after 3 attempts: {last}")
     }
 
     /// Sends SIGTERM (what a service manager or Ctrl-C does) and waits for the server to exit.
