@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use burn::module::Module;
 use burn::prelude::*;
 use burn::store::ModuleRecord;
+use ictrl_robots::SolverSettings;
 use ictrl_sim::env::Delta;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -100,6 +101,10 @@ pub struct PolicyConfig {
     pub seed: u64,
     pub iteration: u64,
     pub global_step: u64,
+    /// The physics solver settings it was trained in; absent in policies written before they were recorded
+    /// (those run in the robot's current settings).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<SolverSettings>,
 }
 
 /// Writes a complete checkpoint of iteration `state.iteration` into `run_dir` and makes it the latest.
@@ -134,6 +139,7 @@ pub fn save(
         seed: config.seed,
         iteration: state.iteration,
         global_step: state.global_step,
+        solver: config.env.solver,
     };
     write_json(&policy_dir.join(CONFIG_FILE), &policy)?;
     save_record(ppo.agent.actor.clone().into_record(), &policy_dir.join(ACTOR_FILE))?;

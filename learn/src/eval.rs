@@ -215,7 +215,7 @@ fn run_episode<P: Policy>(
     track: &Arc<Track>,
     seed: u64,
 ) -> Result<RolloutReport> {
-    let mut env = ImitationEnv::new(template.clone(), env.clone())?;
+    let mut env = ImitationEnv::new(template.clone(), env.clone().for_policy(&policy))?;
     let mut obs = env.reset(track.clone(), 0, seed)?.actor_obs;
     loop {
         let u = policy.act(&obs);

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::prelude::*;
+use ictrl_robots::SolverSettings;
 use ictrl_sim::env::{ObsLayout, Policy};
 
 use crate::checkpoint::{
@@ -141,6 +142,10 @@ impl Policy for CheckpointPolicy {
             return vec![0.0; self.dof()];
         }
         self.act_batch(actor_obs).unwrap_or_else(|_| vec![0.0; self.dof()])
+    }
+
+    fn solver(&self) -> Option<SolverSettings> {
+        self.config.solver
     }
 }
 

@@ -201,6 +201,10 @@ pub fn train(
         };
         (run_config, ppo, aps, state)
     };
+    // The physics the run trains in, recorded in its config and its policies: the robot's settings unless the
+    // config (or the run being resumed) names others.
+    let mut run_config = run_config;
+    run_config.env.solver.get_or_insert_with(|| robot.config.solver());
     fs::create_dir_all(out_dir).map_err(LearnError::io(format!("creating {}", out_dir.display())))?;
 
     let env_motions = (!state.env_motions.is_empty()).then_some(state.env_motions.as_slice());

@@ -66,9 +66,10 @@ fn smoke_two_iterations_log_every_metric_and_write_a_loadable_checkpoint() {
     assert_eq!((info.robot.as_str(), info.iteration, info.global_step), ("bruce", 2, 256));
     assert_eq!(info.motions, vec!["stand".to_string()]);
 
-    // The inference export loads and acts like a Policy.
+    // The inference export loads and acts like a Policy, and knows the physics it was trained in.
     let mut policy = CheckpointPolicy::load(&out).expect("policy");
     assert_eq!(policy.robot(), "bruce");
+    assert_eq!(policy.solver(), Some(bruce.config.solver()));
     assert_eq!(policy.config().iteration, 2);
     policy.check_robot("bruce", bruce.dof()).expect("fits bruce");
     let u = policy.act(&vec![0.0; ObsLayout::actor(bruce.dof()).size()]);

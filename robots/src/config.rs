@@ -144,10 +144,13 @@ pub struct RobotConfig {
     #[serde(default)]
     pub collision_mesh_dir: Option<String>,
     pub paper: PaperFigures,
-    /// Physics solver iterations (substeps) per 120 Hz step. Default 4; more only where a robot needs it
-    /// (measured with `ictrl stand`, see the robot's file).
+    /// rapier solver substeps per 120 Hz physics step (rapier's `num_solver_iterations`). Default 1.
     #[serde(default = "default_solver_iterations")]
     pub solver_iterations: usize,
+    /// Projected Gauss-Seidel iterations inside each substep (rapier's `num_internal_pgs_iterations`).
+    /// Default 4; more only where a robot needs it (measured with `ictrl stand`, see the robot's file).
+    #[serde(default = "default_pgs_iterations")]
+    pub pgs_iterations: usize,
     pub groups: Groups,
     /// Non-fixed URDF joints beyond the paper's DoF: locked at 0 (SPEC §2).
     #[serde(default)]
@@ -163,7 +166,38 @@ pub struct RobotConfig {
 }
 
 fn default_solver_iterations() -> usize {
+    1
+}
+
+fn default_pgs_iterations() -> usize {
     4
+}
+
+/// How rapier solves one physics step: `solver_iterations` substeps of `pgs_iterations` Gauss-Seidel
+/// iterations each. A policy is tied to the settings it was trained with (closed-loop control is sensitive to
+/// the integrator), so checkpoints record them and rollouts of a policy use them.
+///
+/// Cost and accuracy (ours, measured with `ictrl stand` and `ictrl bench env`): rapier recomputes the
+/// multibody mass matrix and its LU factors in every substep, the dominant cost of a step, while a PGS
+/// iteration only sweeps the constraints once more. One substep of 4 iterations holds BRUCE's stance closer
+/// to its target (largest joint error 0.006 rad after 10 s) than 4 substeps of 1 (0.010 rad), at 2.7 times
+/// the speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SolverSettings {
+    pub solver_iterations: usize,
+    pub pgs_iterations: usize,
+}
+
+impl SolverSettings {
+    /// Both counts between 1 and 64.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        for (name, n) in [("solver_iterations", self.solver_iterations), ("pgs_iterations", self.pgs_iterations)] {
+            if !(1..=64).contains(&n) {
+                return Err(format!("{name} must be between 1 and 64, got {n}"));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl RobotConfig {
@@ -181,6 +215,11 @@ impl RobotConfig {
             toml::from_str(text).map_err(|e| RobotError::BadConfig { name: name.into(), detail: e.to_string() })?;
         config.check()?;
         Ok(config)
+    }
+
+    /// The physics solver settings this robot is simulated with by default.
+    pub fn solver(&self) -> SolverSettings {
+        SolverSettings { solver_iterations: self.solver_iterations, pgs_iterations: self.pgs_iterations }
     }
 
     /// Actuated joint names in policy order (legs, torso, arms) with their group.
@@ -210,9 +249,7 @@ impl RobotConfig {
                 return Err(bad(format!("joint '{name}' is listed twice in [groups]/locked")));
             }
         }
-        if !(1..=64).contains(&self.solver_iterations) {
-            return Err(bad(format!("solver_iterations must be between 1 and 64, got {}", self.solver_iterations)));
-        }
+        self.solver().validate().map_err(bad)?;
         if !(self.scale.is_finite() && self.scale > 0.0) {
             return Err(bad(format!("scale must be a positive number, got {}", self.scale)));
         }

@@ -108,3 +108,15 @@ fn missing_data_dir_says_what_was_looked_for() {
     assert!(msg.contains("robots/") && msg.contains("motions/manifest.json"), "{msg}");
     std::fs::remove_dir_all(&empty).ok();
 }
+
+#[test]
+fn solver_settings_out_of_range_are_named() {
+    let text = |edit: &str| format!("{edit}\n{}", include_str!("../config/bruce.toml"));
+    for (edit, name) in [("solver_iterations = 0", "solver_iterations"), ("pgs_iterations = 65", "pgs_iterations")] {
+        let err = RobotConfig::from_toml("bruce", &text(edit)).expect_err(edit);
+        let msg = err.to_string();
+        assert!(msg.contains(name) && msg.contains("between 1 and 64"), "{msg}");
+    }
+    let ok = RobotConfig::from_toml("bruce", &text("pgs_iterations = 8")).expect("valid");
+    assert_eq!((ok.solver().solver_iterations, ok.solver().pgs_iterations), (1, 8));
+}

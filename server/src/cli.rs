@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
+use ictrl_robots::SolverSettings;
 
 /// I-CTRL: humanoid robots imitating human motion with bounded residual reinforcement learning.
 #[derive(Debug, Parser)]
@@ -223,6 +224,10 @@ pub struct EvalArgs {
     pub terrain: ictrl_sim::env::TerrainKind,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Physics solver settings for every episode instead of the checkpoint's (or, for a baseline, the
+    /// robot's), e.g. a baseline in the physics a checkpoint was trained in; one not given is the robot's.
+    #[command(flatten)]
+    pub solver: SolverArgs,
     /// Also write the report to this JSON file.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -237,11 +242,37 @@ pub struct StandArgs {
     /// Simulated seconds.
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
-    /// Replace the robot's physics solver iterations (to check whether it still stands).
-    #[arg(long)]
-    pub solver_iterations: Option<usize>,
+    #[command(flatten)]
+    pub solver: SolverArgs,
     #[arg(long)]
     pub json: bool,
+}
+
+/// Replacements for the robot's physics solver settings (to measure what a setting costs and whether the
+/// robot still stands with it).
+#[derive(Debug, Clone, Default, Args)]
+pub struct SolverArgs {
+    /// rapier substeps per 120 Hz physics step, instead of the robot's.
+    #[arg(long)]
+    pub solver_iterations: Option<usize>,
+    /// Gauss-Seidel iterations per substep, instead of the robot's.
+    #[arg(long)]
+    pub pgs_iterations: Option<usize>,
+}
+
+impl SolverArgs {
+    /// `base` with the settings given here replaced, checked; `None` when none are given.
+    pub fn over(&self, base: SolverSettings) -> anyhow::Result<Option<SolverSettings>> {
+        if self.solver_iterations.is_none() && self.pgs_iterations.is_none() {
+            return Ok(None);
+        }
+        let s = SolverSettings {
+            solver_iterations: self.solver_iterations.unwrap_or(base.solver_iterations),
+            pgs_iterations: self.pgs_iterations.unwrap_or(base.pgs_iterations),
+        };
+        s.validate().map_err(|e| anyhow::anyhow!("--{}", e.replace('_', "-")))?;
+        Ok(Some(s))
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -264,9 +295,8 @@ pub enum BenchCommand {
         envs: usize,
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
-        /// Replace the robot's physics solver iterations (to measure the cost of the setting).
-        #[arg(long)]
-        solver_iterations: Option<usize>,
+        #[command(flatten)]
+        solver: SolverArgs,
         #[arg(long)]
         json: bool,
     },
@@ -290,9 +320,8 @@ pub enum BenchCommand {
         /// Wall-clock seconds to run.
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
-        /// Replace the robot's physics solver iterations (to measure the cost of the setting).
-        #[arg(long)]
-        solver_iterations: Option<usize>,
+        #[command(flatten)]
+        solver: SolverArgs,
         #[arg(long)]
         json: bool,
     },

@@ -138,7 +138,8 @@ impl Session {
             eval_noise_deg: spec.noise_deg,
             terrain: spec.terrain,
             ..EnvConfig::evaluation()
-        };
+        }
+        .for_policy(inputs.policy.as_ref());
         let env = ImitationEnv::new(inputs.template.clone(), config)?;
         let (frames_tx, _) = broadcast::channel(64);
         let (tx, rx) = channel();

@@ -181,3 +181,47 @@ fn exploding_physics_ends_the_episode_as_diverged() {
     assert_eq!(reason, Some(DoneReason::Diverged));
     assert!(env.step(&zero).is_err(), "stepping a finished episode is an error, not a panic");
 }
+
+/// A policy that knows the physics it was trained in.
+struct TrainedIn(ictrl_robots::SolverSettings);
+
+impl ictrl_sim::env::Policy for TrainedIn {
+    fn name(&self) -> &str {
+        "trained-in"
+    }
+    fn act(&mut self, _actor_obs: &[f32]) -> Vec<f32> {
+        Vec::new()
+    }
+    fn solver(&self) -> Option<ictrl_robots::SolverSettings> {
+        Some(self.0)
+    }
+}
+
+#[test]
+fn a_policy_runs_in_the_physics_it_was_trained_in_unless_told_otherwise() {
+    use ictrl_robots::SolverSettings;
+    let trained = SolverSettings { solver_iterations: 4, pgs_iterations: 1 };
+    let chosen = SolverSettings { solver_iterations: 2, pgs_iterations: 2 };
+    let policy = TrainedIn(trained);
+    assert_eq!(EnvConfig::evaluation().for_policy(&policy).solver, Some(trained));
+    let explicit = EnvConfig { solver: Some(chosen), ..EnvConfig::evaluation() };
+    assert_eq!(explicit.for_policy(&policy).solver, Some(chosen));
+    let zero = ictrl_sim::env::ZeroPolicy { dof: 16 };
+    assert_eq!(EnvConfig::evaluation().for_policy(&zero).solver, None, "the robot's own");
+    // The settings reach the physics: a zero-residual walk differs between them, and bad ones are refused.
+    let t = template("bruce");
+    let track = standing_track(&t, 40);
+    let walk = |config: EnvConfig| {
+        let mut env = ImitationEnv::new(t.clone(), config).expect("env");
+        env.reset(track.clone(), 0, 3).expect("reset");
+        let mut rewards = Vec::new();
+        while !env.is_done() && rewards.len() < 30 {
+            rewards.push(env.step(&[0.3; 16]).expect("step").reward);
+        }
+        rewards
+    };
+    assert_ne!(walk(EnvConfig::evaluation().for_policy(&policy)), walk(EnvConfig::evaluation()));
+    let bad = EnvConfig { solver: Some(SolverSettings { solver_iterations: 1, pgs_iterations: 0 }), ..EnvConfig::evaluation() };
+    let err = ImitationEnv::new(t.clone(), bad).err().expect("0 iterations refused");
+    assert!(err.to_string().contains("pgs_iterations"), "{err}");
+}

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use ictrl_robots::{DataDir, Robot, robot_names};
+use ictrl_robots::{DataDir, Robot, SolverSettings, robot_names};
 use ictrl_sim::physics::{RobotState, RobotTemplate, RobotWorld, WorldParams};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
@@ -90,4 +90,32 @@ fn feet_touch_the_ground_when_standing() {
         assert!((total - weight).abs() < 0.3 * weight, "{}: feet carry {total} N of {weight} N", t.robot.name());
         assert!(!world.non_foot_ground_contact(), "{}", t.robot.name());
     }
+}
+
+#[test]
+fn solver_settings_are_applied_and_checked() {
+    let t = templates().into_iter().find(|t| t.robot.name() == "bruce").expect("bruce");
+    let state = |t: &Arc<RobotTemplate>| {
+        let mut root = t.robot.standing_root();
+        root.translation.z += 0.002;
+        RobotState::at_rest(root, t.robot.default_q_rad.clone())
+    };
+    let run = |solver: Option<SolverSettings>| {
+        let params = WorldParams { solver, ..WorldParams::default() };
+        let mut world = RobotWorld::new(t.clone(), &state(&t), &params).expect("world");
+        let mut q = t.robot.default_q_rad.clone();
+        q[3] += 0.4; // bend a knee, so that the robot moves
+        world.set_targets(&q);
+        for _ in 0..60 {
+            world.step();
+        }
+        world.q()
+    };
+    let own = t.robot.config.solver();
+    assert_eq!(run(None), run(Some(own)), "None means the robot's own settings");
+    let other = SolverSettings { solver_iterations: 4, pgs_iterations: 1 };
+    assert_ne!(run(None), run(Some(other)), "other settings, other physics");
+    let bad = WorldParams { solver: Some(SolverSettings { solver_iterations: 0, pgs_iterations: 4 }), ..WorldParams::default() };
+    let err = RobotWorld::new(t.clone(), &state(&t), &bad).err().expect("0 substeps refused");
+    assert!(err.to_string().contains("solver_iterations"), "{err}");
 }

@@ -6,20 +6,22 @@ use anyhow::{Result, bail};
 use ictrl_robots::DataDir;
 use ictrl_sim::physics::RobotTemplate;
 
+use crate::cli::SolverArgs;
+
 /// Checks the common benchmark options and loads the robot.
 fn prepare(
     data: &DataDir,
     robot: &str,
     envs: usize,
     seconds: f64,
-    solver_iterations: Option<usize>,
+    solver: &SolverArgs,
 ) -> Result<(f64, Arc<RobotTemplate>)> {
     if envs == 0 {
         bail!("--envs must be at least 1");
     }
     let seconds = super::positive("seconds", seconds)?;
     warn_if_debug();
-    let robot = super::load_robot(data, robot, solver_iterations)?;
+    let robot = super::load_robot(data, robot, solver)?;
     Ok((seconds, Arc::new(RobotTemplate::new(robot)?)))
 }
 
@@ -30,8 +32,8 @@ pub fn warn_if_debug() {
     }
 }
 
-pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, solver_iterations: Option<usize>, json: bool) -> Result<()> {
-    let (seconds, template) = prepare(data, robot, envs, seconds, solver_iterations)?;
+pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, solver: &SolverArgs, json: bool) -> Result<()> {
+    let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
     let report = ictrl_sim::bench_sim(&template, envs, seconds)?;
     if json {
         return super::print_json(&report);
@@ -49,10 +51,10 @@ pub fn env(
     motion: &str,
     envs: usize,
     seconds: f64,
-    solver_iterations: Option<usize>,
+    solver: &SolverArgs,
     json: bool,
 ) -> Result<()> {
-    let (seconds, template) = prepare(data, robot, envs, seconds, solver_iterations)?;
+    let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
     let robot = template.robot.clone();
     let store = crate::references::ReferenceStore::new(Arc::new(ictrl_motions::MotionLibrary::load(&data.motions_dir())?))?;
     let track = store.get(&robot, motion)?.track.clone();

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use ictrl_robots::DataDir;
 
-use crate::cli::{BenchCommand, Cli, Command};
+use crate::cli::{BenchCommand, Cli, Command, SolverArgs};
 
 pub mod bench;
 mod bench_viewers;
@@ -36,28 +36,25 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Bench(BenchCommand::Retarget { robot, json })) => retarget::bench(&data()?, &robot, json),
-        Some(Command::Bench(BenchCommand::Env { robot, motion, envs, seconds, solver_iterations, json })) => {
-            bench::env(&data()?, &robot, &motion, envs, seconds, solver_iterations, json)
+        Some(Command::Bench(BenchCommand::Env { robot, motion, envs, seconds, solver, json })) => {
+            bench::env(&data()?, &robot, &motion, envs, seconds, &solver, json)
         }
         Some(Command::Bench(BenchCommand::Policy { checkpoint, json })) => bench::policy(&checkpoint, json),
         Some(Command::Bench(BenchCommand::Viewers(args))) => bench_viewers::run(data()?, &args),
-        Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, solver_iterations, json })) => {
-            bench::sim(&data()?, &robot, envs, seconds, solver_iterations, json)
+        Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, solver, json })) => {
+            bench::sim(&data()?, &robot, envs, seconds, &solver, json)
         }
         Some(Command::Serve(args)) => serve::run(data()?, &args),
         None => serve::run(data()?, &crate::cli::ServeArgs::default()),
     }
 }
 
-/// Loads a robot, with its physics solver iterations replaced when `solver_iterations` is given (for
-/// measuring what the setting costs and whether the robot still stands; see `ictrl stand` and `ictrl bench`).
-pub fn load_robot(data: &DataDir, name: &str, solver_iterations: Option<usize>) -> Result<std::sync::Arc<ictrl_robots::Robot>> {
+/// Loads a robot, with its physics solver settings replaced where `solver` names them (for measuring what a
+/// setting costs and whether the robot still stands; see `ictrl stand` and `ictrl bench`).
+pub fn load_robot(data: &DataDir, name: &str, solver: &SolverArgs) -> Result<std::sync::Arc<ictrl_robots::Robot>> {
     let mut robot = ictrl_robots::Robot::load(data, name)?;
-    if let Some(n) = solver_iterations {
-        if !(1..=64).contains(&n) {
-            bail!("--solver-iterations must be between 1 and 64, got {n}");
-        }
-        robot.config.solver_iterations = n;
+    if let Some(s) = solver.over(robot.config.solver())? {
+        (robot.config.solver_iterations, robot.config.pgs_iterations) = (s.solver_iterations, s.pgs_iterations);
     }
     Ok(std::sync::Arc::new(robot))
 }

@@ -52,7 +52,8 @@ fn episode(
         eval_noise_deg: args.noise_deg,
         terrain: args.terrain,
         ..EnvConfig::evaluation()
-    };
+    }
+    .for_policy(policy.as_ref());
     let mut env = ImitationEnv::new(template, config)?;
     let mut obs = env.reset(loaded.track.clone(), 0, args.seed)?.actor_obs;
     while !env.is_done() {

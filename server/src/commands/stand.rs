@@ -10,7 +10,7 @@ use crate::cli::StandArgs;
 
 pub fn run(data: &DataDir, args: &StandArgs) -> Result<()> {
     let seconds = super::positive("seconds", args.seconds)?;
-    let robot = super::load_robot(data, &args.robot, args.solver_iterations)?;
+    let robot = super::load_robot(data, &args.robot, &args.solver)?;
     let template = Arc::new(RobotTemplate::new(robot)?);
     let report = ictrl_sim::stand(&template, seconds)?;
     if args.json {

@@ -131,7 +131,12 @@ pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
         .map(|s| s.trim().parse::<f64>().with_context(|| format!("--noise-deg: '{s}' is not a number")))
         .collect::<Result<_>>()?;
     let options = EvalOptions {
-        env: EnvConfig { delta: args.delta.delta()?, terrain: args.terrain, ..EnvConfig::evaluation() },
+        env: EnvConfig {
+            delta: args.delta.delta()?,
+            terrain: args.terrain,
+            solver: args.solver.over(robot.config.solver())?,
+            ..EnvConfig::evaluation()
+        },
         episodes: args.episodes,
         noise_deg: noise,
         seed: args.seed,

@@ -8,6 +8,7 @@
 
 use std::sync::Arc;
 
+use ictrl_robots::SolverSettings;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -17,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::action::{Delta, ResidualMap};
 use super::metrics::{MetricsAccumulator, RolloutReport, StepErrors};
 use super::observation::ObsLayout;
+use super::policy::Policy;
 use super::randomization::Randomization;
 use super::rewards::{self, RewardConfig, RewardTerms};
 use super::track::{Track, keypoints_in_root};
@@ -64,6 +66,10 @@ pub struct EnvConfig {
     pub termination: Termination,
     /// σ of the Gaussian noise added to `q_ref` (degrees), for the noise-robustness evaluation. Default 0.
     pub eval_noise_deg: f64,
+    /// Physics solver settings; `None` (the default) means the robot's own. Training records the settings it
+    /// used, and rollouts of a policy use the policy's ([`EnvConfig::for_policy`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<SolverSettings>,
 }
 
 impl Default for EnvConfig {
@@ -75,6 +81,7 @@ impl Default for EnvConfig {
             terrain: TerrainKind::Flat,
             termination: Termination::default(),
             eval_noise_deg: 0.0,
+            solver: None,
         }
     }
 }
@@ -85,8 +92,17 @@ impl EnvConfig {
         Self { randomization: Randomization::OFF, ..Self::default() }
     }
 
+    /// These settings with the policy's solver settings, when the policy knows the physics it was trained in
+    /// and none are set here.
+    pub fn for_policy(self, policy: &dyn Policy) -> Self {
+        Self { solver: self.solver.or_else(|| policy.solver()), ..self }
+    }
+
     pub fn validate(&self) -> Result<()> {
         self.delta.validate()?;
+        if let Some(solver) = &self.solver {
+            solver.validate().map_err(SimError::Invalid)?;
+        }
         if !(self.eval_noise_deg.is_finite() && (0.0..=90.0).contains(&self.eval_noise_deg)) {
             return Err(SimError::Invalid(format!(
                 "noise must be between 0 and 90 degrees, got {}",
@@ -286,6 +302,7 @@ impl ImitationEnv {
             friction_scale: draw.friction_scale,
             mass_scales: draw.mass_scales,
             gain_scales: draw.gain_scales,
+            solver: self.config.solver,
         };
         self.world = Some(RobotWorld::new(self.template.clone(), &state, &params)?);
         self.prev_qd.clone_from(&f.qd_rad_s);

@@ -6,6 +6,11 @@ pub trait Policy: Send {
     fn name(&self) -> &str;
     /// The raw action `u` (one entry per actuated joint) for one actor observation.
     fn act(&mut self, actor_obs: &[f32]) -> Vec<f32>;
+    /// The physics solver settings the policy was trained in, when known (a closed-loop policy can fail in
+    /// other physics); `None` runs it in the robot's own.
+    fn solver(&self) -> Option<ictrl_robots::SolverSettings> {
+        None
+    }
 }
 
 /// `u = 0`: the reference tracked by PD alone (the paper's "ImitationNet reference" baseline).

@@ -8,11 +8,12 @@
 //! Decisions (ours): multibody (reduced-coordinate) joints, since impulse joints cannot hold a humanoid up
 //! (FACTS.md); force-based motors with stiffness in N·m/rad; self-collisions off (the reference motions
 //! are kinematically valid and contacts between the robot's own links cost more than they add; the robot
-//! collides with the ground); the robot's `solver_iterations` at 120 Hz; bodies never sleep (a sleeping robot
+//! collides with the ground); the robot's solver settings at 120 Hz (or a policy's); bodies never sleep (a sleeping robot
 //! would ignore new PD targets, and a benchmark of sleeping robots measures nothing).
 
 use std::sync::Arc;
 
+use ictrl_robots::SolverSettings;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 
@@ -67,11 +68,19 @@ pub struct WorldParams {
     pub mass_scales: Vec<f64>,
     /// Multiplies kp and kd of each actuated joint; empty means all 1.
     pub gain_scales: Vec<f64>,
+    /// Solver settings; `None` means the robot's own ([`ictrl_robots::RobotConfig::solver`]).
+    pub solver: Option<SolverSettings>,
 }
 
 impl Default for WorldParams {
     fn default() -> Self {
-        Self { terrain: Terrain::Flat, friction_scale: 1.0, mass_scales: Vec::new(), gain_scales: Vec::new() }
+        Self {
+            terrain: Terrain::Flat,
+            friction_scale: 1.0,
+            mass_scales: Vec::new(),
+            gain_scales: Vec::new(),
+            solver: None,
+        }
     }
 }
 
@@ -125,9 +134,18 @@ impl RobotWorld {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -GRAVITY_M_S2 as f32);
         world.integration_parameters.dt = PHYSICS_DT_S as f32;
-        // rapier substeps once per solver iteration, recomputing the multibody mass matrix each time, so the
-        // cost of a step grows with this number (robot config `solver_iterations`, default 4).
-        world.integration_parameters.num_solver_iterations = robot.config.solver_iterations;
+        // rapier recomputes the multibody mass matrix in every substep (`solver_iterations`), the dominant
+        // cost of a step; Gauss-Seidel iterations within a substep are cheap (see `SolverSettings`).
+        let solver = params.solver.unwrap_or_else(|| robot.config.solver());
+        solver.validate().map_err(SimError::Invalid)?;
+        world.integration_parameters.num_solver_iterations = solver.solver_iterations;
+        world.integration_parameters.num_internal_pgs_iterations = solver.pgs_iterations;
+        // No continuous collision detection. rapier 0.36 sweeps every body it judges fast against the ground
+        // each step, recomputing the convex hulls' mass properties as it goes: a quarter of the step's cost
+        // for BRUCE (perf, see README "Where the time goes"). A link moves centimetres at most in a 1/120 s
+        // step, which rapier's speculative contacts catch without sweeping; the shipped policy's evaluation is
+        // the same with and without it.
+        world.integration_parameters.max_ccd_substeps = 0;
 
         let friction = (BASE_FRICTION * params.friction_scale) as f32;
         let ground = params.terrain.insert(&mut world, friction);

@@ -1,0 +1,84 @@
+//! The `ictrl` command line on real robots, clips and the shipped checkpoint: physics solver settings and the
+//! options that are refused with a message.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn ictrl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ictrl")).args(args).output().expect("run ictrl")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn shipped(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../checkpoints").join(name)
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "ictrl failed: {}", stderr(o));
+    serde_json::from_str(&stdout(o)).unwrap_or_else(|e| panic!("not JSON ({e}): {}", stdout(o)))
+}
+
+/// The shipped policy was trained with 4 substeps of 1 Gauss-Seidel iteration (its `policy/config.json` says
+/// so) and walks its clip in that physics, while BRUCE's own settings are 1 substep of 4 iterations: an
+/// evaluation must run the policy in the physics it was trained in, and a baseline can be asked for the same.
+#[test]
+fn the_shipped_policy_walks_its_clip_in_the_physics_it_was_trained_in() {
+    let ckpt = shipped("bruce-walk");
+    let policy: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(ckpt.join("policy/config.json")).expect("policy config")).expect("json");
+    assert_eq!(policy["solver"], serde_json::json!({"solver_iterations": 4, "pgs_iterations": 1}));
+    let ckpt = ckpt.to_str().expect("path");
+    let eval = |extra: &[&str]| {
+        let mut args = vec!["eval", "--robot", "bruce", "--motions", "cmu_07_01", "--json"];
+        args.extend_from_slice(extra);
+        json(&ictrl(&args))["levels"][0]["mean"].clone()
+    };
+    let own = eval(&["--checkpoint", ckpt]);
+    assert_eq!(own["success_rate"], 1.0, "{own}");
+    // Settings given on the command line replace the policy's: other physics, another episode.
+    let forced = eval(&["--checkpoint", ckpt, "--solver-iterations", "1", "--pgs-iterations", "4"]);
+    assert_ne!(forced["root_pos_dist_m"], own["root_pos_dist_m"], "{forced} vs {own}");
+    // The zero baseline in the policy's physics falls well before the end.
+    let zero = eval(&["--baseline", "zero", "--solver-iterations", "4", "--pgs-iterations", "1"]);
+    assert_eq!(zero["success_rate"], 0.0, "{zero}");
+    assert!(zero["frames_mean"].as_f64() < own["frames_mean"].as_f64(), "{zero} vs {own}");
+}
+
+#[test]
+fn solver_settings_change_what_stand_measures() {
+    let stand = |pgs: &str| json(&ictrl(&["stand", "--robot", "bruce", "--seconds", "1", "--pgs-iterations", pgs, "--json"]));
+    let (four, one) = (stand("4"), stand("1"));
+    assert_eq!(four["fell"], false, "{four}");
+    assert_ne!(four["max_abs_joint_err_rad"], one["max_abs_joint_err_rad"], "the setting reaches the physics");
+}
+
+#[test]
+fn bad_solver_and_training_options_are_refused_with_a_message() {
+    let kl_dir = std::env::temp_dir().join(format!("ictrl-cli-kl-{}", std::process::id())).display().to_string();
+    let cases: [(&[&str], &str); 5] = [
+        (&["stand", "--robot", "bruce", "--pgs-iterations", "0"], "--pgs-iterations must be between 1 and 64, got 0"),
+        (&["stand", "--robot", "bruce", "--solver-iterations", "65"], "--solver-iterations must be between 1 and 64"),
+        (&["bench", "env", "--robot", "bruce", "--solver-iterations", "0"], "--solver-iterations"),
+        (
+            &["eval", "--baseline", "zero", "--robot", "bruce", "--motions", "cmu_07_01", "--pgs-iterations", "0"],
+            "--pgs-iterations",
+        ),
+        (
+            &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--desired-kl", "0"],
+            "desired_kl",
+        ),
+    ];
+    for (args, expected) in cases {
+        let o = ictrl(args);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(stderr(&o).contains(expected), "{args:?}: {}", stderr(&o));
+    }
+    assert!(!std::path::Path::new(&kl_dir).join("latest.json").exists(), "a refused run writes no checkpoint");
+}
