@@ -113,6 +113,13 @@ impl RobotTemplate {
                 body.shapes.push((shape, in_body * c.origin * shape_frame(&c.geometry)));
             }
         }
+        for body in bodies.iter_mut().filter(|b| !b.is_foot) {
+            for (shape, _) in &mut body.shapes {
+                if let Some(lighter) = lighter_hull(shape) {
+                    *shape = lighter;
+                }
+            }
+        }
         if bodies.iter().any(|b| b.mass.mass() <= 0.0) {
             let names: Vec<&str> = bodies
                 .iter()
@@ -123,6 +130,38 @@ impl RobotTemplate {
         }
         Ok(Self { robot, bodies, link_body, dof_body })
     }
+}
+
+/// Directions whose extreme vertices make the lighter hull of a link that is not a foot (ours).
+pub const LIGHT_HULL_DIRECTIONS: usize = 64;
+
+/// The convex hull of a mesh's extreme vertices in [`LIGHT_HULL_DIRECTIONS`] directions spread evenly over
+/// the sphere (a Fibonacci lattice), for hulls with more vertices than that; `None` for other shapes.
+///
+/// Decision (ours): only the feet's contacts shape the motion (self-collisions are off), while any other
+/// link touching the ground ends the episode as a fall, so those links need their extent, not every vertex
+/// of their mesh (the lighter hull lies inside the full one, its extent within 5 % of the link's size in any
+/// direction: see the test). rapier recomputes each hull's bounding box from all its vertices every step: G1's
+/// meshes have 23,091 hull vertices, 1,236 after this; BRUCE's 2,481, 1,136 (`cargo run --example hull_sizes`; `ictrl bench env --robot g1`
+/// went from 1,100 to 1,840 env-steps/s on one core). The feet keep their full hulls.
+fn lighter_hull(shape: &SharedShape) -> Option<SharedShape> {
+    let points = shape.as_convex_polyhedron()?.points();
+    if points.len() <= LIGHT_HULL_DIRECTIONS {
+        return None;
+    }
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    let mut keep: Vec<usize> = (0..LIGHT_HULL_DIRECTIONS)
+        .map(|k| {
+            let z = 1.0 - 2.0 * (k as f32 + 0.5) / LIGHT_HULL_DIRECTIONS as f32;
+            let r = (1.0 - z * z).sqrt();
+            let d = Vector::new(r * (golden * k as f32).cos(), r * (golden * k as f32).sin(), z);
+            (0..points.len()).max_by(|&a, &b| points[a].dot(d).total_cmp(&points[b].dot(d))).unwrap_or(0)
+        })
+        .collect();
+    keep.sort_unstable();
+    keep.dedup();
+    let kept: Vec<Vector> = keep.iter().map(|&i| points[i]).collect();
+    SharedShape::convex_hull(&kept)
 }
 
 /// rapier's cylinders and capsules lie along Y; URDF's along Z. This turns Y into Z.
@@ -147,4 +186,45 @@ fn shape_of(geometry: &Geometry) -> Option<SharedShape> {
             SharedShape::convex_hull(&pts)?
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+
+    fn support(points: &[Vector], d: Vector) -> f32 {
+        points.iter().map(|p| p.dot(d)).fold(f32::MIN, f32::max)
+    }
+
+    #[test]
+    fn a_lighter_hull_keeps_the_extent_of_a_dense_one() {
+        // 3,000 points on an ellipsoid of half-axes 10 × 5 × 3 cm, like a dense link mesh.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let unit = |rng: &mut ChaCha8Rng| loop {
+            let v = Vector::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            if v.length() > 0.1 && v.length() <= 1.0 {
+                return v / v.length();
+            }
+        };
+        let cloud: Vec<Vector> = (0..3000).map(|_| unit(&mut rng) * Vector::new(0.10, 0.05, 0.03)).collect();
+        let dense = SharedShape::convex_hull(&cloud).expect("hull");
+        let full = dense.as_convex_polyhedron().expect("polyhedron").points().to_vec();
+        assert!(full.len() > LIGHT_HULL_DIRECTIONS);
+        let light = lighter_hull(&dense).expect("lighter");
+        let kept = light.as_convex_polyhedron().expect("polyhedron").points().to_vec();
+        assert!(kept.len() <= LIGHT_HULL_DIRECTIONS, "{} vertices", kept.len());
+        assert!(kept.iter().all(|p| full.contains(p)), "only vertices of the original");
+        // Inside the original, and its extent in any direction within 5 % of the largest half-axis.
+        for _ in 0..500 {
+            let d = unit(&mut rng);
+            let (a, b) = (support(&full, d), support(&kept, d));
+            assert!(b <= a + 1e-6 && a - b < 0.005, "direction {d:?}: {b} vs {a}");
+        }
+        // Small hulls and primitives are left as they are.
+        assert!(lighter_hull(&SharedShape::cuboid(0.1, 0.1, 0.1)).is_none());
+        assert!(lighter_hull(&SharedShape::convex_hull(&kept).expect("hull")).is_none());
+    }
 }
