@@ -35,6 +35,7 @@ pub mod checkpoint;
 pub mod config;
 mod error;
 pub mod eval;
+pub mod inference;
 pub mod networks;
 pub mod normalizer;
 pub mod policy;

@@ -13,6 +13,7 @@ use crate::checkpoint::{
     self, ACTOR_FILE, CHECKPOINT_FORMAT, CONFIG_FILE, LATEST_FILE, NORMALIZER_FILE, POLICY_DIR, PolicyConfig,
 };
 use crate::error::{LearnError, Result};
+use crate::inference::DenseMlp;
 use crate::networks::Actor;
 use crate::normalizer::ObsNormalizer;
 use crate::ppo::{tensor2, to_vec};
@@ -24,6 +25,8 @@ pub struct CheckpointPolicy {
     dir: PathBuf,
     config: PolicyConfig,
     actor: Actor,
+    /// The actor's mean network for batch-1 calls ([`crate::inference`]).
+    dense: DenseMlp,
     normalizer: ObsNormalizer,
     device: Device,
 }
@@ -70,7 +73,8 @@ impl CheckpointPolicy {
         let actor =
             a.init(&device).try_load_record(record).map_err(|e| checkpoint::record_error(&actor_path, e))?.valid();
         let name = checkpoint_id(given);
-        Ok(Self { name, dir: policy_dir, config, actor, normalizer, device })
+        let dense = DenseMlp::from_mlp(&actor.mlp)?;
+        Ok(Self { name, dir: policy_dir, config, actor, dense, normalizer, device })
     }
 
     /// The policy's id: the run (or checkpoint) directory name.
@@ -118,7 +122,9 @@ impl CheckpointPolicy {
         Ok(())
     }
 
-    /// Mean actions for a batch of raw actor observations (`[n, obs_dim]` row-major) → `[n, dof]`.
+    /// Mean actions for a batch of raw actor observations (`[n, obs_dim]` row-major) → `[n, dof]`. One
+    /// observation goes through plain matrix-vector products, batches through burn (equal up to float
+    /// summation order).
     pub fn act_batch(&self, actor_obs: &[f32]) -> Result<Vec<f32>> {
         let d = self.obs_dim();
         if !actor_obs.len().is_multiple_of(d) || actor_obs.is_empty() {
@@ -126,6 +132,9 @@ impl CheckpointPolicy {
         }
         let n = actor_obs.len() / d;
         let obs = self.normalizer.normalize(actor_obs);
+        if n == 1 {
+            return Ok(self.dense.forward(&obs));
+        }
         to_vec(self.actor.forward(tensor2(obs, n, d, &self.device)))
     }
 }

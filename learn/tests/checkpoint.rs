@@ -208,3 +208,21 @@ fn an_exported_checkpoint_plays_like_its_run_and_never_overwrites() {
     let err = checkpoint::export(&tmpdir("export-empty"), &shipped.with_file_name("x")).expect_err("no run");
     assert!(matches!(err, LearnError::MissingCheckpoint { .. }), "{err}");
 }
+
+/// Batch-1 calls (plain matrix-vector products) and batched calls (burn) of the shipped policy agree.
+#[test]
+fn the_shipped_policy_acts_the_same_one_at_a_time_and_in_batches() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../checkpoints/bruce-walk");
+    let policy = CheckpointPolicy::load(&dir).expect("shipped policy");
+    let d = policy.obs_dim();
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(4);
+    for _ in 0..10 {
+        let obs: Vec<f32> = (0..d).map(|_| rand::Rng::random_range(&mut rng, -1.0..1.0)).collect();
+        let one = policy.act_batch(&obs).expect("one");
+        let two = policy.act_batch(&[obs.clone(), obs.clone()].concat()).expect("batch");
+        let scale = one.iter().fold(0f32, |m, v| m.max(v.abs()));
+        for (a, b) in one.iter().zip(&two[..policy.dof()]).chain(one.iter().zip(&two[policy.dof()..])) {
+            assert!((a - b).abs() <= 1e-4 * scale.max(1.0), "{a} vs {b}");
+        }
+    }
+}
