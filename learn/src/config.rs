@@ -22,7 +22,7 @@
 use std::path::PathBuf;
 
 use burn::prelude::*;
-use ictrl_sim::env::EnvConfig;
+use ictrl_sim::env::{Delta, EnvConfig, Randomization, TerrainKind};
 use serde::{Deserialize, Serialize};
 
 use crate::aps::ApsConfig;
@@ -349,5 +349,63 @@ impl TrainConfig {
             .with_hidden_size(self.network.hidden_size)
             .with_hidden_layers(self.network.hidden_layers)
             .with_init_seed(crate::rng::derive_seed(self.seed, crate::rng::stream::CRITIC_INIT, 0))
+    }
+}
+
+/// What a user chooses for a training run: the flags of `ictrl train` and the fields of a train job of the
+/// jobs API, which both turn them into a [`TrainConfig`] here. Everything not chosen keeps its default.
+#[derive(Debug, Clone)]
+pub struct TrainChoices {
+    pub robot: String,
+    pub motions: Vec<String>,
+    pub seed: u64,
+    pub budget: Budget,
+    pub delta: Delta,
+    pub terrain: TerrainKind,
+    pub domain_randomization: bool,
+    pub num_envs: Option<usize>,
+    pub num_steps: Option<usize>,
+    /// Fraction of random-start episodes; `None` keeps the resumed run's (0 for a new run).
+    pub rsi_fraction: Option<f64>,
+    /// Target KL of the adaptive learning rate; `None` keeps the resumed run's (constant for a new run).
+    pub desired_kl: Option<f64>,
+    pub checkpoint_every: Option<u64>,
+    pub keep_checkpoints: Option<usize>,
+    pub data_dir: Option<PathBuf>,
+}
+
+impl TrainChoices {
+    /// The configuration of a run with these choices, checked. `resumed` is the configuration of the run
+    /// being resumed, if any (the trainer keeps its network, PPO and APS settings and takes from here only
+    /// what a resumed call may change).
+    pub fn config(&self, resumed: Option<&TrainConfig>) -> Result<TrainConfig> {
+        let mut config = TrainConfig::new(&self.robot);
+        config.motions = self.motions.clone();
+        config.seed = self.seed;
+        config.budget = self.budget.clone();
+        config.data_dir = self.data_dir.clone();
+        config.env = EnvConfig {
+            delta: self.delta,
+            terrain: self.terrain,
+            randomization: if self.domain_randomization { Randomization::default() } else { Randomization::OFF },
+            ..EnvConfig::default()
+        };
+        if let Some(n) = self.num_envs {
+            config.ppo.num_envs = n;
+        }
+        if let Some(n) = self.num_steps {
+            config.ppo.num_steps = n;
+            config.ppo.num_minibatches = config.ppo.num_minibatches.min(config.ppo.batch_size().max(1));
+        }
+        config.aps.rsi_fraction = self.rsi_fraction.or(resumed.map(|c| c.aps.rsi_fraction)).unwrap_or(0.0);
+        config.ppo.desired_kl = self.desired_kl.or(resumed.and_then(|c| c.ppo.desired_kl));
+        if let Some(k) = self.checkpoint_every {
+            config.checkpoint_every = k;
+        }
+        if let Some(k) = self.keep_checkpoints {
+            config.keep_checkpoints = k;
+        }
+        config.validate()?;
+        Ok(config)
     }
 }

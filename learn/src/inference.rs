@@ -12,7 +12,6 @@
 //! of about 1e-6 (see the tests).
 
 use burn::nn::Linear;
-use burn::prelude::*;
 
 use crate::error::Result;
 use crate::networks::Mlp;
@@ -115,6 +114,7 @@ fn dense(layer: &Linear) -> Result<Dense> {
 
 #[cfg(test)]
 mod tests {
+    use burn::prelude::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 

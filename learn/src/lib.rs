@@ -47,7 +47,7 @@ pub mod trainer;
 pub use aps::{Aps, ApsConfig, ApsState, ClipEnd, MotionPriority};
 pub use bench::{BENCH_BATCH, PolicyBench, bench_policy, bench_policy_with};
 pub use checkpoint::{CheckpointInfo, LoadedCheckpoint, PolicyConfig, TrainState};
-pub use config::{Budget, NetworkConfig, PpoConfig, TrainConfig};
+pub use config::{Budget, NetworkConfig, PpoConfig, TrainChoices, TrainConfig};
 pub use error::{LearnError, Result};
 pub use eval::{
     EvalControl, EvalOptions, EvalReport, MotionEval, NoiseLevelEval, evaluate, evaluate_checkpoint, evaluate_with,

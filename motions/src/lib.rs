@@ -27,7 +27,7 @@ pub use bvh::{Bvh, BvhError, BvhErrorKind, BvhJoint, Channel};
 pub use human::{
     CMU_UNIT_M, DEFAULT_TARGET_FPS, HumanFrame, HumanMotion, HumanMotionConfig, HumanMotionError,
 };
-pub use library::{LibraryError, MANIFEST_FILE_NAME, MotionLibrary, SearchHit};
+pub use library::{LibraryError, MANIFEST_FILE_NAME, MotionChoice, MotionLibrary, SearchHit, SelectError};
 pub use manifest::{MotionEntry, MotionStats};
 pub use retarget::{
     KinematicRetargeter, ReferenceMotion, RetargetError, RetargetReport, Retargeter, load_or_retarget,

@@ -78,6 +78,25 @@ const STOP_WORDS: &[&str] = &[
     "its", "by", "for", "from", "into", "as", "while", "person", "someone",
 ];
 
+/// A set of clips as a user names it (the CLI's `--motions/--category/--all`, the jobs API's `motions`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum MotionChoice {
+    All,
+    Category(String),
+    Ids(Vec<String>),
+}
+
+/// Why a [`MotionChoice`] names no clips.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SelectError {
+    #[error("unknown motion '{0}'")]
+    UnknownMotion(String),
+    #[error("no motions in category '{category}' (known: {known})")]
+    UnknownCategory { category: String, known: String },
+    #[error("no motions selected")]
+    Empty,
+}
+
 impl MotionLibrary {
     /// Reads `motions_dir/manifest.json`. The BVH files are read only by [`MotionLibrary::load_clip`].
     pub fn load(motions_dir: &Path) -> Result<Self, LibraryError> {
@@ -157,6 +176,33 @@ impl MotionLibrary {
         categories.sort_unstable();
         categories.dedup();
         categories
+    }
+
+    /// The ids a [`MotionChoice`] stands for, in library order for `All` and categories, as given for `Ids`.
+    pub fn select(&self, choice: &MotionChoice) -> Result<Vec<String>, SelectError> {
+        let ids: Vec<String> = match choice {
+            MotionChoice::All => self.entries.iter().map(|e| e.id.clone()).collect(),
+            MotionChoice::Category(c) => {
+                let ids: Vec<String> = self.in_category(c).iter().map(|e| e.id.clone()).collect();
+                if ids.is_empty() {
+                    return Err(SelectError::UnknownCategory {
+                        category: c.clone(),
+                        known: self.categories().join(", "),
+                    });
+                }
+                ids
+            }
+            MotionChoice::Ids(ids) => {
+                if let Some(id) = ids.iter().find(|id| self.get(id).is_none()) {
+                    return Err(SelectError::UnknownMotion(id.clone()));
+                }
+                ids.clone()
+            }
+        };
+        if ids.is_empty() {
+            return Err(SelectError::Empty);
+        }
+        Ok(ids)
     }
 
     /// Clips whose category is `category` (ASCII case-insensitive), sorted by id.

@@ -234,3 +234,19 @@ fn invalid_or_duplicate_manifest() {
 fn ids<'a>(hits: &[ictrl_motions::SearchHit<'a>]) -> Vec<&'a str> {
     hits.iter().map(|h| h.entry.id.as_str()).collect()
 }
+
+#[test]
+fn a_motion_choice_selects_ids_or_says_why_not() {
+    use ictrl_motions::{MotionChoice, SelectError};
+    let library = common::library();
+    assert_eq!(library.select(&MotionChoice::All).expect("all").len(), 39);
+    let walks = library.select(&MotionChoice::Category("WALK".into())).expect("walks");
+    assert!(walks.contains(&"cmu_07_01".to_string()) && walks.iter().all(|id| library.get(id).expect(id).category == "walk"));
+    let two = vec!["cmu_07_01".to_string(), "cmu_01_01".to_string()];
+    assert_eq!(library.select(&MotionChoice::Ids(two.clone())).expect("ids"), two, "as given");
+    let err = library.select(&MotionChoice::Ids(vec!["cmu_07_01".into(), "cmu_99_99".into()])).expect_err("unknown");
+    assert_eq!(err, SelectError::UnknownMotion("cmu_99_99".into()));
+    let err = library.select(&MotionChoice::Category("flying".into())).expect_err("no such category");
+    assert!(err.to_string().contains("'flying'") && err.to_string().contains("walk"), "{err}");
+    assert_eq!(library.select(&MotionChoice::Ids(Vec::new())), Err(SelectError::Empty));
+}

@@ -23,9 +23,10 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, anyhow};
 use ictrl_learn::{
     Budget, CheckpointPolicy, EvalControl, EvalOptions, EvalReport, IterationLog, LearnError, MotionPriority, StopReason,
-    TrainConfig,
+    TrainChoices, TrainConfig,
 };
-use ictrl_sim::env::{Delta, EnvConfig, Randomization, TerrainKind, Track, ZeroPolicy};
+use ictrl_motions::{MotionChoice, SelectError};
+use ictrl_sim::env::{Delta, EnvConfig, TerrainKind, Track, ZeroPolicy};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use tokio::sync::broadcast;
@@ -385,11 +386,7 @@ impl Jobs {
     fn check_train(&self, state: &AppState, t: &TrainSpec) -> ApiResult<(Vec<String>, PathBuf)> {
         state.robot(&t.robot)?;
         let motions = motion_ids(state, &t.motions)?;
-        t.delta.validate().map_err(|e| AppError::bad(e.to_string()))?;
-        let budget = Budget { minutes: t.minutes, steps: t.steps };
-        budget.validate().map_err(|e| AppError::bad(e.to_string()))?;
-        let config = train_config(state, t, &motions)?;
-        config.validate().map_err(|e| AppError::bad(e.to_string()))?;
+        train_config(state, t, &motions)?; // checks every option
         let root = &state.inner.config.checkpoints_dir;
         let run_dir = match (&t.name, t.resume) {
             (Some(name), resume) => {
@@ -427,74 +424,59 @@ impl Jobs {
 
 /// Motion ids of a job's `motions` field.
 fn motion_ids(state: &AppState, spec: &MotionsSpec) -> ApiResult<Vec<String>> {
-    let lib = state.library();
-    let ids: Vec<String> = match spec {
+    let choice = match spec {
         MotionsSpec::Ids(ids) => {
             for id in ids {
                 check_id("motion", id)?;
-                if lib.get(id).is_none() {
-                    return Err(AppError::not_found(format!("unknown motion '{id}'")));
-                }
             }
-            ids.clone()
+            MotionChoice::Ids(ids.clone())
         }
-        MotionsSpec::Named(all) if all == "all" => lib.list().iter().map(|e| e.id.clone()).collect(),
-        MotionsSpec::Named(category) => {
-            let ids: Vec<String> = lib.in_category(category).iter().map(|e| e.id.clone()).collect();
-            if ids.is_empty() {
-                return Err(AppError::bad(format!(
-                    "motions must be a list of ids, \"all\" or a category; no category '{category}' (known: {})",
-                    lib.categories().join(", ")
-                )));
-            }
-            ids
-        }
+        MotionsSpec::Named(all) if all == "all" => MotionChoice::All,
+        MotionsSpec::Named(category) => MotionChoice::Category(category.clone()),
     };
-    if ids.is_empty() {
-        return Err(AppError::bad("no motions given"));
-    }
-    Ok(ids)
+    state.library().select(&choice).map_err(|e| match e {
+        SelectError::UnknownMotion(_) => AppError::not_found(e.to_string()),
+        SelectError::UnknownCategory { .. } => {
+            AppError::bad(format!("motions must be a list of ids, \"all\" or a category; {e}"))
+        }
+        SelectError::Empty => AppError::bad("no motions given"),
+    })
 }
 
 /// The training configuration of a job.
 fn train_config(state: &AppState, t: &TrainSpec, motions: &[String]) -> ApiResult<TrainConfig> {
-    let mut config = TrainConfig::new(&t.robot);
-    config.motions = motions.to_vec();
-    config.seed = t.seed;
-    config.budget = Budget { minutes: t.minutes, steps: t.steps };
-    config.data_dir = Some(state.inner.config.data.root().to_path_buf());
-    config.env = EnvConfig {
-        delta: t.delta,
-        terrain: t.terrain,
-        randomization: if t.dr { Randomization::default() } else { Randomization::OFF },
-        ..EnvConfig::default()
-    };
-    if let Some(n) = t.envs {
-        if n == 0 || n > 256 {
-            return Err(AppError::bad(format!("envs must be between 1 and 256, got {n}")));
-        }
-        config.ppo.num_envs = n;
+    if let Some(n) = t.envs
+        && (n == 0 || n > 256)
+    {
+        return Err(AppError::bad(format!("envs must be between 1 and 256, got {n}")));
     }
-    if let Some(n) = t.num_steps {
-        if n == 0 || n > 4096 {
-            return Err(AppError::bad(format!("num_steps must be between 1 and 4096, got {n}")));
-        }
-        config.ppo.num_steps = n;
-        config.ppo.num_minibatches = config.ppo.num_minibatches.min(config.ppo.batch_size());
+    if let Some(n) = t.num_steps
+        && (n == 0 || n > 4096)
+    {
+        return Err(AppError::bad(format!("num_steps must be between 1 and 4096, got {n}")));
     }
     let saved = match (t.resume, &t.name) {
         (true, Some(name)) => ictrl_learn::checkpoint::load(&state.inner.config.checkpoints_dir.join(name)).ok(),
         _ => None,
     };
-    config.aps.rsi_fraction = t.rsi.or(saved.as_ref().map(|c| c.config.aps.rsi_fraction)).unwrap_or(0.0);
-    config.ppo.desired_kl = t.desired_kl.or(saved.as_ref().and_then(|c| c.config.ppo.desired_kl));
-    if let Some(k) = t.checkpoint_every {
-        if k == 0 {
-            return Err(AppError::bad("checkpoint_every must be at least 1"));
-        }
-        config.checkpoint_every = k;
+    TrainChoices {
+        robot: t.robot.clone(),
+        motions: motions.to_vec(),
+        seed: t.seed,
+        budget: Budget { minutes: t.minutes, steps: t.steps },
+        delta: t.delta,
+        terrain: t.terrain,
+        domain_randomization: t.dr,
+        num_envs: t.envs,
+        num_steps: t.num_steps,
+        rsi_fraction: t.rsi,
+        desired_kl: t.desired_kl,
+        checkpoint_every: t.checkpoint_every,
+        keep_checkpoints: None,
+        data_dir: Some(state.inner.config.data.root().to_path_buf()),
     }
-    Ok(config)
+    .config(saved.as_ref().map(|c| &c.config))
+    .map_err(|e| AppError::bad(e.to_string()))
 }
 
 fn check_eval(state: &AppState, e: &EvalSpec) -> ApiResult<Vec<String>> {

@@ -5,39 +5,29 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
-use ictrl_learn::{Budget, EvalOptions, TrainConfig};
-use ictrl_motions::MotionLibrary;
+use ictrl_learn::{Budget, EvalOptions, TrainChoices};
+use ictrl_motions::{MotionChoice, MotionLibrary, SelectError};
 use ictrl_robots::{DataDir, Robot};
-use ictrl_sim::env::{EnvConfig, Randomization, Track};
+use ictrl_sim::env::{EnvConfig, Track};
 
 use crate::cli::{EvalArgs, MotionSelection, TrainArgs};
 use crate::references::ReferenceStore;
 
 /// Motion ids chosen on the command line.
 pub fn motion_ids(lib: &MotionLibrary, sel: &MotionSelection) -> Result<Vec<String>> {
-    let ids: Vec<String> = if sel.all {
-        lib.list().iter().map(|e| e.id.clone()).collect()
+    let choice = if sel.all {
+        MotionChoice::All
     } else if let Some(c) = &sel.category {
-        let ids: Vec<String> = lib.in_category(c).iter().map(|e| e.id.clone()).collect();
-        if ids.is_empty() {
-            bail!("no motions in category '{c}'; known: {}", lib.categories().join(", "));
-        }
-        ids
+        MotionChoice::Category(c.clone())
     } else if let Some(list) = &sel.motions {
-        let ids: Vec<String> = list.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
-        for id in &ids {
-            if lib.get(id).is_none() {
-                bail!("unknown motion '{id}' (see `ictrl motions`)");
-            }
-        }
-        ids
+        MotionChoice::Ids(list.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect())
     } else {
         bail!("choose motions with --motions ID,ID, --category C or --all");
     };
-    if ids.is_empty() {
-        bail!("no motions selected");
-    }
-    Ok(ids)
+    lib.select(&choice).map_err(|e| match e {
+        SelectError::UnknownMotion(_) => anyhow::anyhow!("{e} (see `ictrl motions`)"),
+        _ => e.into(),
+    })
 }
 
 /// Retargeted tracks for `ids` on `robot`.
@@ -70,26 +60,24 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
         (None, Some(n)) => Budget::steps(n),
         _ => bail!("give exactly one of --minutes M or --steps N"),
     };
-    let mut config = TrainConfig::new(robot.name());
-    config.seed = args.seed;
-    config.budget = budget;
-    config.data_dir = Some(data.root().to_path_buf());
-    config.env = EnvConfig {
+    let saved = if args.resume { Some(ictrl_learn::checkpoint::load(&args.out)?.config) } else { None };
+    let config = TrainChoices {
+        robot: robot.name().to_string(),
+        motions: ids.clone(),
+        seed: args.seed,
+        budget,
         delta: args.delta.delta()?,
         terrain: args.terrain,
-        randomization: if args.no_dr { Randomization::OFF } else { Randomization::default() },
-        ..EnvConfig::default()
-    };
-    if let Some(n) = args.envs {
-        config.ppo.num_envs = n;
+        domain_randomization: !args.no_dr,
+        num_envs: args.envs,
+        num_steps: None,
+        rsi_fraction: args.rsi,
+        desired_kl: args.desired_kl,
+        checkpoint_every: None,
+        keep_checkpoints: args.keep_checkpoints,
+        data_dir: Some(data.root().to_path_buf()),
     }
-    let saved = if args.resume { Some(ictrl_learn::checkpoint::load(&args.out)?.config) } else { None };
-    config.aps.rsi_fraction = args.rsi.or(saved.as_ref().map(|c| c.aps.rsi_fraction)).unwrap_or(0.0);
-    config.ppo.desired_kl = args.desired_kl.or(saved.as_ref().and_then(|c| c.ppo.desired_kl));
-    if let Some(k) = args.keep_checkpoints {
-        config.keep_checkpoints = k;
-    }
-    config.validate()?;
+    .config(saved.as_ref())?;
     eprintln!("retargeting {} motion(s) onto {} ...", ids.len(), robot.name());
     let tracks = tracks(data, &robot, &ids)?;
     let cancel = cancel_on_ctrl_c()?;
