@@ -42,6 +42,9 @@ fn the_shipped_policy_walks_its_clip_in_the_physics_it_was_trained_in() {
     };
     let own = eval(&["--checkpoint", ckpt]);
     assert_eq!(own["success_rate"], 1.0, "{own}");
+    // δ not given is the policy's own; given groups replace it.
+    let report = json(&ictrl(&["eval", "--robot", "bruce", "--motions", "cmu_07_01", "--json", "--checkpoint", ckpt, "--delta-legs", "20"]));
+    assert_eq!(report["options"]["env"]["delta"], serde_json::json!({"legs_deg": 20.0, "torso_deg": 30.0, "arms_deg": 10.0}));
     // Settings given on the command line replace the policy's: other physics, another episode.
     let forced = eval(&["--checkpoint", ckpt, "--solver-iterations", "1", "--pgs-iterations", "4"]);
     assert_ne!(forced["root_pos_dist_m"], own["root_pos_dist_m"], "{forced} vs {own}");

@@ -38,8 +38,9 @@ fn train_watch_play_record_evaluate() {
     let dir = temp_dir("flow");
     let s = Server::start(&["--checkpoints", dir.to_str().expect("utf-8")]);
 
-    // Start a short training job and follow its events.
-    let (code, created) = s.post("/api/jobs", &small_train("flow", json!({"steps": 384})));
+    // Start a short training job (torso residual unbounded) and follow its events.
+    let trained_delta = json!({"legs_deg": 20.0, "torso_deg": null, "arms_deg": 5.0});
+    let (code, created) = s.post("/api/jobs", &small_train("flow", json!({"steps": 384, "delta": trained_delta})));
     assert_eq!(code, 201, "{created}");
     let job = created["id"].as_str().expect("id").to_string();
     let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/jobs/{job}/events"))).expect("connect");
@@ -87,6 +88,8 @@ fn train_watch_play_record_evaluate() {
     );
     assert_eq!(code, 201, "{created}");
     let rollout = created["id"].as_str().expect("id").to_string();
+    let (_, session) = s.get(&format!("/api/rollouts/{rollout}"));
+    assert_eq!(session["spec"]["delta"], trained_delta, "played with the δ it was trained with: {session}");
     let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{rollout}/ws"))).expect("connect");
     ws.send(Message::Text(json!({"type": "pause"}).to_string().into())).expect("pause");
     ws.send(Message::Text(json!({"type": "set_delta", "legs_deg": 1.5, "torso_deg": 1.0, "arms_deg": 0.5}).to_string().into()))
@@ -132,6 +135,7 @@ fn train_watch_play_record_evaluate() {
     let levels = eval["report"]["levels"].as_array().expect("levels");
     assert_eq!(levels.len(), 2);
     assert_eq!(levels[1]["mean"]["rollouts"], 2);
+    assert_eq!(eval["report"]["options"]["env"]["delta"], trained_delta, "evaluated with its own δ");
     let (_, list) = s.get("/api/checkpoints");
     let entry = list.as_array().expect("list").iter().find(|c| c["id"] == "flow").cloned().expect("flow");
     assert!(entry["eval"]["living_rate"].is_number(), "the listing shows the evaluation: {entry}");

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use burn::module::Module;
 use burn::prelude::*;
 use ictrl_robots::SolverSettings;
-use ictrl_sim::env::{ObsLayout, Policy};
+use ictrl_sim::env::{Delta, ObsLayout, Policy};
 
 use crate::checkpoint::{
     self, ACTOR_FILE, CHECKPOINT_FORMAT, CONFIG_FILE, LATEST_FILE, NORMALIZER_FILE, POLICY_DIR, PolicyConfig,
@@ -155,6 +155,10 @@ impl Policy for CheckpointPolicy {
 
     fn solver(&self) -> Option<SolverSettings> {
         self.config.solver
+    }
+
+    fn delta(&self) -> Option<Delta> {
+        Some(self.config.delta)
     }
 }
 

@@ -122,8 +122,9 @@ pub struct EvalSpec {
     pub episodes: usize,
     #[serde(default)]
     pub seed: u64,
+    /// Absent: the checkpoint's own δ (the paper's for the baseline).
     #[serde(default)]
-    pub delta: Delta,
+    pub delta: Option<Delta>,
     #[serde(default)]
     pub terrain: TerrainKind,
 }
@@ -499,13 +500,14 @@ fn check_eval(state: &AppState, e: &EvalSpec) -> ApiResult<Vec<String>> {
     };
     state.robot(&robot)?;
     let motions = motion_ids(state, &e.motions)?;
-    eval_options(e).validate().map_err(|err| AppError::bad(err.to_string()))?;
+    eval_options(e, None).validate().map_err(|err| AppError::bad(err.to_string()))?;
     Ok(motions)
 }
 
-fn eval_options(e: &EvalSpec) -> EvalOptions {
+/// The evaluation options of a job; `policy_delta` is the checkpoint's δ, used when the job names none.
+fn eval_options(e: &EvalSpec, policy_delta: Option<Delta>) -> EvalOptions {
     EvalOptions {
-        env: EnvConfig { delta: e.delta, terrain: e.terrain, ..EnvConfig::evaluation() },
+        env: EnvConfig { delta: e.delta.or(policy_delta).unwrap_or_default(), terrain: e.terrain, ..EnvConfig::evaluation() },
         episodes: e.episodes,
         noise_deg: e.noise_deg.clone(),
         seed: e.seed,
@@ -595,7 +597,6 @@ fn run_train(job: &Job, state: &AppState, t: &TrainSpec, motions: &[String], slo
 
 fn run_eval(job: &Job, state: &AppState, e: &EvalSpec, motions: &[String]) -> Result<JobState> {
     job.set_state(JobState::Running);
-    let options = eval_options(e);
     let control = job.eval_control.clone();
     let done = AtomicBool::new(false);
     std::thread::scope(|scope| {
@@ -613,6 +614,7 @@ fn run_eval(job: &Job, state: &AppState, e: &EvalSpec, motions: &[String]) -> Re
                     let policy = CheckpointPolicy::load(&dir)?;
                     let tracks = tracks(state, policy.robot(), motions)?;
                     let template = state.robot(policy.robot()).map_err(anyhow::Error::from)?.template.clone();
+                    let options = eval_options(e, Some(policy.config().delta));
                     let report = ictrl_learn::evaluate_with(&policy, &template, &tracks, &options, &control)?;
                     save_report(&dir, &job.id, &report)?;
                     report
@@ -622,7 +624,7 @@ fn run_eval(job: &Job, state: &AppState, e: &EvalSpec, motions: &[String]) -> Re
                     let entry = state.robot(&robot).map_err(anyhow::Error::from)?;
                     let tracks = tracks(state, &robot, motions)?;
                     let zero = ZeroPolicy { dof: entry.robot.dof() };
-                    ictrl_learn::evaluate_with(&zero, &entry.template, &tracks, &options, &control)?
+                    ictrl_learn::evaluate_with(&zero, &entry.template, &tracks, &eval_options(e, None), &control)?
                 }
             };
             lock(&job.status).report = Some(report);

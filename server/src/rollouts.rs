@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 use ictrl_motions::HumanMotion;
 use ictrl_robots::Robot;
-use ictrl_sim::env::{Delta, EnvConfig, ImitationEnv, Policy, RolloutReport, TerrainKind, Track};
+use ictrl_sim::env::{Delta, EnvConfig, ImitationEnv, Policy, RolloutReport, TerrainKind, Track, delta_for};
 use ictrl_sim::physics::RobotTemplate;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -36,8 +36,9 @@ pub struct RolloutSpec {
     /// A checkpoint id, or `zero` for the reference tracked by PD alone.
     #[serde(default = "zero")]
     pub policy: String,
+    /// The residual bound; absent: the policy's own (the paper's for `zero`).
     #[serde(default)]
-    pub delta: Delta,
+    pub delta: Option<Delta>,
     #[serde(default)]
     pub noise_deg: f64,
     #[serde(default)]
@@ -132,9 +133,11 @@ pub struct SessionInputs {
 
 impl Session {
     /// Validates `spec`, builds the environment and starts the (waiting) session thread.
-    pub fn spawn(id: String, spec: RolloutSpec, inputs: SessionInputs) -> Result<Arc<Self>> {
+    pub fn spawn(id: String, mut spec: RolloutSpec, inputs: SessionInputs) -> Result<Arc<Self>> {
+        // The session's spec says the δ in use (the policy's own when none was asked for).
+        spec.delta = Some(delta_for(spec.delta, inputs.policy.as_ref()));
         let config = EnvConfig {
-            delta: spec.delta,
+            delta: spec.delta.unwrap_or_default(),
             eval_noise_deg: spec.noise_deg,
             terrain: spec.terrain,
             ..EnvConfig::evaluation()
@@ -356,7 +359,7 @@ impl Session {
                 let d = Delta { legs_deg, torso_deg, arms_deg };
                 env.set_delta(&d).map_err(|e| e.to_string())?;
                 if let Ok(mut s) = self.spec.lock() {
-                    s.delta = d;
+                    s.delta = Some(d);
                 }
             }
             Control::SetNoise { noise_deg } => {

@@ -145,6 +145,14 @@ describe('browser client', () => {
     t.diagnostic(`policy ${policy}, motion ${motion.id}, robot ${robotDetail.name}`);
     await page.selectOption('#play-speed', '0.5'); // slower than real time: room to move a slider while it plays
     await page.selectOption('#ro-policy', policy);
+    const trained = checkpoints.find((c) => c.id === policy)?.delta;
+    if (trained) {
+      // the δ controls follow the checkpoint: it plays with the δ it was trained with unless the user changes it
+      for (const g of ['legs', 'torso', 'arms']) {
+        if (trained[`${g}_deg`] != null) assert.equal(await page.inputValue(`#delta-${g}`), String(trained[`${g}_deg`]), `δ ${g}`);
+      }
+      t.diagnostic(`δ from the checkpoint: ${JSON.stringify(trained)}`);
+    }
     await page.click('#ro-start');
     await until(() => rolloutFrames().length >= 10, { timeoutMs: 90_000, what: '10 rollout frames' });
     const f = rolloutFrames().at(-1).msg;

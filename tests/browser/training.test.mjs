@@ -32,6 +32,8 @@ describe('training dashboard', () => {
     await page.selectOption('#job-budget-unit', unit);
     await page.fill('#job-budget', String(budget));
     await page.uncheck('#job-dr');
+    // a δ of its own for the legs: the player must pick it up when it plays the checkpoint (client test)
+    await page.fill('#job-delta-legs', '25');
     const before = await page.textContent('#job-form-status');
     await page.click('#job-start');
     await page.waitForFunction((b) => {

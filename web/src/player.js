@@ -62,6 +62,7 @@ export class Player extends EventTarget {
   setCheckpoints(list) {
     const current = this.ui.policy.value;
     const mine = list.filter((c) => !this.robot || c.robot === this.robot.name);
+    this.checkpoints = new Map(mine.map((c) => [c.id, c]));
     this.ui.policy.replaceChildren(
       el('option', { value: 'zero' }, 'Reference only (policy “zero”)'),
       ...mine.map((c) => el('option', { value: c.id },
@@ -70,7 +71,25 @@ export class Player extends EventTarget {
   }
 
   selectPolicy(id) {
-    if ([...this.ui.policy.options].some((o) => o.value === id)) this.ui.policy.value = id;
+    if ([...this.ui.policy.options].some((o) => o.value === id)) {
+      this.ui.policy.value = id;
+      this.#applyPolicyDelta();
+    }
+  }
+
+  /** Sets the δ controls to the δ the chosen checkpoint was trained with (an unbounded policy plays unbounded). */
+  #applyPolicyDelta() {
+    const d = this.checkpoints?.get(this.ui.policy.value)?.delta;
+    if (!d) return;
+    const values = GROUPS.map((g) => d[`${g}_deg`]);
+    this.unbounded.checked = values.every((v) => v == null);
+    GROUPS.forEach((g, i) => {
+      const s = this.sliders[g];
+      // The sliders cannot say "unbounded" for one group alone: such a group goes to the slider's maximum.
+      if (!this.unbounded.checked) s.value = String(values[i] ?? s.max);
+      $(`#delta-${g}-out`).textContent = `${s.value}°`;
+    });
+    this.#syncDeltaSliders();
   }
 
   /** δ per group in degrees; null means unbounded (the API's JSON for +∞). */
@@ -278,6 +297,7 @@ export class Player extends EventTarget {
       this.send({ type: 'seek', frame: Number(u.seek.value) });
     });
 
+    u.policy.addEventListener('change', () => this.#applyPolicyDelta());
     const sendDelta = throttle(() => this.send({ type: 'set_delta', ...this.delta() }), 100);
     for (const g of GROUPS) {
       const s = this.sliders[g];

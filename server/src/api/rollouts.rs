@@ -34,7 +34,9 @@ pub async fn rollouts_create(State(state): State<AppState>, ApiJson(spec): ApiJs
     if state.library().get(&spec.motion).is_none() {
         return Err(AppError::not_found(format!("unknown motion '{}'", spec.motion)));
     }
-    spec.delta.validate()?;
+    if let Some(d) = &spec.delta {
+        d.validate()?;
+    }
     if !(spec.noise_deg.is_finite() && (0.0..=90.0).contains(&spec.noise_deg)) {
         return Err(AppError::bad(format!("noise_deg must be between 0 and 90, got {}", spec.noise_deg)));
     }

@@ -7,7 +7,9 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use ictrl_motions::MotionLibrary;
 use ictrl_robots::{DataDir, Robot};
-use ictrl_sim::env::{Delta, EnvConfig, ImitationEnv, Policy, RolloutReport, StepOutput, TerrainKind, Track, ZeroPolicy};
+use ictrl_sim::env::{
+    Delta, EnvConfig, ImitationEnv, Policy, RolloutReport, StepOutput, TerrainKind, Track, ZeroPolicy, delta_for,
+};
 use ictrl_sim::physics::RobotTemplate;
 use serde_json::json;
 
@@ -18,10 +20,15 @@ use crate::references::ReferenceStore;
 impl DeltaArgs {
     /// δ from the command line (paper defaults for groups not given; `inf` for unbounded).
     pub fn delta(&self) -> Result<Delta> {
+        self.over(ictrl_sim::env::PAPER_DELTA_DEG)
+    }
+
+    /// δ from the command line, `base` for the groups not given.
+    pub fn over(&self, base: Delta) -> Result<Delta> {
         let d = Delta {
-            legs_deg: self.delta_legs.unwrap_or(ictrl_sim::env::PAPER_DELTA_DEG.legs_deg),
-            torso_deg: self.delta_torso.unwrap_or(ictrl_sim::env::PAPER_DELTA_DEG.torso_deg),
-            arms_deg: self.delta_arms.unwrap_or(ictrl_sim::env::PAPER_DELTA_DEG.arms_deg),
+            legs_deg: self.delta_legs.unwrap_or(base.legs_deg),
+            torso_deg: self.delta_torso.unwrap_or(base.torso_deg),
+            arms_deg: self.delta_arms.unwrap_or(base.arms_deg),
         };
         d.validate()?;
         Ok(d)
@@ -48,7 +55,8 @@ fn episode(
     let loaded = store.get(&robot, &args.motion)?;
     let mut policy = load_policy(&args.policy, &robot)?;
     let config = EnvConfig {
-        delta: args.delta.delta()?,
+        // The policy's own δ for the groups not given (an unbounded policy stays unbounded).
+        delta: args.delta.over(delta_for(None, policy.as_ref()))?,
         eval_noise_deg: args.noise_deg,
         terrain: args.terrain,
         ..EnvConfig::evaluation()

@@ -118,9 +118,14 @@ pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
         .split(',')
         .map(|s| s.trim().parse::<f64>().with_context(|| format!("--noise-deg: '{s}' is not a number")))
         .collect::<Result<_>>()?;
+    // A checkpoint is evaluated with its own δ for the groups not given on the command line.
+    let base = match &args.checkpoint {
+        Some(dir) => ictrl_learn::CheckpointPolicy::load(dir)?.config().delta,
+        None => ictrl_sim::env::PAPER_DELTA_DEG,
+    };
     let options = EvalOptions {
         env: EnvConfig {
-            delta: args.delta.delta()?,
+            delta: args.delta.over(base)?,
             terrain: args.terrain,
             solver: args.solver.over(robot.config.solver())?,
             ..EnvConfig::evaluation()

@@ -20,7 +20,7 @@ pub use imitation::{
 };
 pub use metrics::{MetricsSummary, RolloutReport, StepErrors};
 pub use observation::ObsLayout;
-pub use policy::{Policy, ZeroPolicy};
+pub use policy::{Policy, ZeroPolicy, delta_for};
 pub use randomization::Randomization;
 pub use rewards::{RewardConfig, RewardTerms};
 pub use track::{Track, TrackFrame, TrackInput, keypoint_links};

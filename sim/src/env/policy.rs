@@ -11,6 +11,16 @@ pub trait Policy: Send {
     fn solver(&self) -> Option<ictrl_robots::SolverSettings> {
         None
     }
+    /// The residual bound the policy was trained with, when known: the δ to play it with unless the user
+    /// chooses another (an unbounded policy squashed into the paper's bounds is another policy).
+    fn delta(&self) -> Option<super::Delta> {
+        None
+    }
+}
+
+/// The δ to run `policy` with: the one given, else the policy's own, else the paper's.
+pub fn delta_for(given: Option<super::Delta>, policy: &dyn Policy) -> super::Delta {
+    given.or_else(|| policy.delta()).unwrap_or_default()
 }
 
 /// `u = 0`: the reference tracked by PD alone (the paper's "ImitationNet reference" baseline).
