@@ -54,6 +54,23 @@ fn the_shipped_policy_walks_its_clip_in_the_physics_it_was_trained_in() {
     assert!(zero["frames_mean"].as_f64() < own["frames_mean"].as_f64(), "{zero} vs {own}");
 }
 
+/// The shipped δ = ∞ policy plays unbounded unless told otherwise, and its episode differs when squashed into
+/// the paper's bounds.
+#[test]
+fn the_unbounded_policy_is_evaluated_unbounded() {
+    let ckpt = shipped("bruce-walk-ablation-unbounded");
+    let ckpt = ckpt.to_str().expect("path");
+    let eval = |extra: &[&str]| {
+        let mut args = vec!["eval", "--robot", "bruce", "--motions", "cmu_07_01", "--json", "--checkpoint", ckpt];
+        args.extend_from_slice(extra);
+        json(&ictrl(&args))
+    };
+    let own = eval(&[]);
+    assert_eq!(own["options"]["env"]["delta"], serde_json::json!({"legs_deg": null, "torso_deg": null, "arms_deg": null}));
+    let bounded = eval(&["--delta-legs", "30", "--delta-torso", "30", "--delta-arms", "10"]);
+    assert_ne!(own["levels"][0]["mean"]["root_pos_dist_m"], bounded["levels"][0]["mean"]["root_pos_dist_m"]);
+}
+
 #[test]
 fn solver_settings_change_what_stand_measures() {
     let stand = |pgs: &str| json(&ictrl(&["stand", "--robot", "bruce", "--seconds", "1", "--pgs-iterations", pgs, "--json"]));
