@@ -10,8 +10,9 @@
 //!   iteration.
 //! - `resume`: continue the run in `out_dir` from its latest checkpoint (step counter, APS, normalisers,
 //!   optimizer, random streams). The saved config is used, except `budget`, `checkpoint_every`,
-//!   `keep_checkpoints`, `data_dir`, `aps.rsi_fraction` and `ppo.desired_kl`, which come from `config` (so a
-//!   resumed run can add random-start episodes or an adaptive learning rate); robot and motions must match.
+//!   `keep_checkpoints`, `data_dir`, `aps.rsi_fraction`, `ppo.desired_kl` and `env.eval_noise_deg`, which come
+//!   from `config` (so a resumed run can add random-start episodes, an adaptive learning rate or reference
+//!   noise); robot and motions must match.
 //!   Without `resume`, `out_dir` must not hold a run yet.
 //! - `cancel`: raise it (Ctrl-C, the server's cancel) to stop within about a second; the run writes a
 //!   checkpoint and returns normally with [`StopReason::Cancelled`].
@@ -30,7 +31,7 @@ use std::time::Instant;
 
 use burn::prelude::*;
 use ictrl_robots::{DataDir, Robot};
-use ictrl_sim::env::{ObsLayout, RewardTerms, Track};
+use ictrl_sim::env::{EnvConfig, ObsLayout, RewardTerms, Track};
 use ictrl_sim::physics::RobotTemplate;
 use serde::{Deserialize, Serialize};
 
@@ -150,6 +151,7 @@ pub fn train(
         }
         let run_config = TrainConfig {
             aps: crate::aps::ApsConfig { rsi_fraction: config.aps.rsi_fraction, ..saved.aps.clone() },
+            env: EnvConfig { eval_noise_deg: config.env.eval_noise_deg, ..saved.env.clone() },
             ppo: crate::config::PpoConfig { desired_kl: config.ppo.desired_kl, ..saved.ppo.clone() },
             budget: config.budget.clone(),
             checkpoint_every: config.checkpoint_every,

@@ -192,6 +192,10 @@ pub struct TrainArgs {
     /// learning rate; on --resume the run's own setting unless given).
     #[arg(long)]
     pub desired_kl: Option<f64>,
+    /// σ (degrees) of Gaussian noise on q_ref during training, the noise of `eval --noise-deg` (default 0; on
+    /// --resume the run's own value unless given).
+    #[arg(long)]
+    pub ref_noise_deg: Option<f64>,
     /// Complete checkpoints kept in the run directory (default 2).
     #[arg(long)]
     pub keep_checkpoints: Option<usize>,

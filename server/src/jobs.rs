@@ -103,6 +103,9 @@ pub struct TrainSpec {
     /// Adapt the learning rate to keep each update's KL near this (default: constant learning rate; a
     /// resumed run keeps its own unless given).
     pub desired_kl: Option<f64>,
+    /// σ (degrees) of Gaussian noise on q_ref during training (default 0; a resumed run keeps its own unless
+    /// given).
+    pub ref_noise_deg: Option<f64>,
 }
 
 /// An evaluation job: the options of `ictrl eval`.
@@ -472,6 +475,7 @@ fn train_config(state: &AppState, t: &TrainSpec, motions: &[String]) -> ApiResul
         num_steps: t.num_steps,
         rsi_fraction: t.rsi,
         desired_kl: t.desired_kl,
+        ref_noise_deg: t.ref_noise_deg,
         checkpoint_every: t.checkpoint_every,
         keep_checkpoints: None,
         data_dir: Some(state.inner.config.data.root().to_path_buf()),

@@ -126,6 +126,7 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
             checkpoint_every: Some(1_000_000),
             rsi: None,
             desired_kl: None,
+            ref_noise_deg: None,
         });
         let job = state.inner.jobs.start(&state, spec)?;
         // Let it reach its first iteration so the viewers compete with a running trainer.

@@ -73,6 +73,7 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
         num_steps: None,
         rsi_fraction: args.rsi,
         desired_kl: args.desired_kl,
+        ref_noise_deg: args.ref_noise_deg,
         checkpoint_every: None,
         keep_checkpoints: args.keep_checkpoints,
         data_dir: Some(data.root().to_path_buf()),
