@@ -171,10 +171,19 @@ pub fn evaluate_checkpoint(
     options: &EvalOptions,
     data_dir: Option<&Path>,
 ) -> Result<EvalReport> {
-    let policy = CheckpointPolicy::load(dir)?;
+    evaluate_policy(&CheckpointPolicy::load(dir)?, tracks, options, data_dir)
+}
+
+/// Evaluates a loaded checkpoint policy; checks it is for the tracks' robot.
+pub fn evaluate_policy(
+    policy: &CheckpointPolicy,
+    tracks: &[Arc<Track>],
+    options: &EvalOptions,
+    data_dir: Option<&Path>,
+) -> Result<EvalReport> {
     let template = template_for(policy.robot(), data_dir)?;
     policy.check_robot(template.robot.name(), template.robot.dof())?;
-    evaluate(&policy, &template, tracks, options)
+    evaluate(policy, &template, tracks, options)
 }
 
 /// Evaluates the zero-residual baseline (the reference tracked by PD alone) for `robot`.

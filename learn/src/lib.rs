@@ -20,7 +20,7 @@
 //! Entry points for the CLI and the server:
 //! - [`train`]`(config, tracks, out_dir, resume, cancel, progress) -> Result<TrainSummary>`
 //! - [`evaluate`]`(policy, template, tracks, options) -> Result<EvalReport>`, [`evaluate_checkpoint`],
-//!   [`evaluate_zero`]
+//!   [`evaluate_policy`], [`evaluate_zero`]
 //! - [`CheckpointPolicy::load`]`(dir)`
 //! - [`bench_policy`]`(dir) -> Result<PolicyBench>`
 //! - [`checkpoint::describe`]`(run_dir) -> Result<CheckpointInfo>` (for listing checkpoints)
@@ -50,8 +50,8 @@ pub use checkpoint::{CheckpointInfo, LoadedCheckpoint, PolicyConfig, TrainState}
 pub use config::{Budget, NetworkConfig, PpoConfig, TrainChoices, TrainConfig};
 pub use error::{LearnError, Result};
 pub use eval::{
-    EvalControl, EvalOptions, EvalReport, MotionEval, NoiseLevelEval, evaluate, evaluate_checkpoint, evaluate_with,
-    evaluate_zero,
+    EvalControl, EvalOptions, EvalReport, MotionEval, NoiseLevelEval, evaluate, evaluate_checkpoint, evaluate_policy,
+    evaluate_with, evaluate_zero,
 };
 pub use networks::{Actor, ActorConfig, Agent, Critic, CriticConfig};
 pub use normalizer::{ObsNormalizer, RewardScaler, RunningMeanStd};

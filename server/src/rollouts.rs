@@ -135,9 +135,10 @@ impl Session {
     /// Validates `spec`, builds the environment and starts the (waiting) session thread.
     pub fn spawn(id: String, mut spec: RolloutSpec, inputs: SessionInputs) -> Result<Arc<Self>> {
         // The session's spec says the δ in use (the policy's own when none was asked for).
-        spec.delta = Some(delta_for(spec.delta, inputs.policy.as_ref()));
+        let delta = delta_for(spec.delta, inputs.policy.as_ref());
+        spec.delta = Some(delta);
         let config = EnvConfig {
-            delta: spec.delta.unwrap_or_default(),
+            delta,
             eval_noise_deg: spec.noise_deg,
             terrain: spec.terrain,
             ..EnvConfig::evaluation()

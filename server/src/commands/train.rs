@@ -119,14 +119,11 @@ pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
         .split(',')
         .map(|s| s.trim().parse::<f64>().with_context(|| format!("--noise-deg: '{s}' is not a number")))
         .collect::<Result<_>>()?;
-    // A checkpoint is evaluated with its own δ for the groups not given on the command line.
-    let base = match &args.checkpoint {
-        Some(dir) => ictrl_learn::CheckpointPolicy::load(dir)?.config().delta,
-        None => ictrl_sim::env::PAPER_DELTA_DEG,
-    };
+    let policy = args.checkpoint.as_deref().map(ictrl_learn::CheckpointPolicy::load).transpose()?;
     let options = EvalOptions {
         env: EnvConfig {
-            delta: args.delta.over(base)?,
+            // A checkpoint is evaluated with its own δ for the groups not given on the command line.
+            delta: args.delta.over(policy.as_ref().map_or(ictrl_sim::env::PAPER_DELTA_DEG, |p| p.config().delta))?,
             terrain: args.terrain,
             solver: args.solver.over(robot.config.solver())?,
             ..EnvConfig::evaluation()
@@ -137,8 +134,8 @@ pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
     };
     options.validate()?;
     let tracks = tracks(data, &robot, &ids)?;
-    let report = match (&args.checkpoint, args.baseline.as_deref()) {
-        (Some(dir), None) => ictrl_learn::evaluate_checkpoint(dir, &tracks, &options, Some(data.root()))?,
+    let report = match (&policy, args.baseline.as_deref()) {
+        (Some(policy), None) => ictrl_learn::evaluate_policy(policy, &tracks, &options, Some(data.root()))?,
         (None, Some("zero")) => ictrl_learn::evaluate_zero(robot.name(), &tracks, &options, Some(data.root()))?,
         (None, Some(b)) => bail!("unknown baseline '{b}' (only 'zero')"),
         _ => bail!("give exactly one of --checkpoint DIR or --baseline zero"),

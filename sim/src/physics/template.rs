@@ -142,8 +142,8 @@ pub const LIGHT_HULL_DIRECTIONS: usize = 64;
 /// link touching the ground ends the episode as a fall, so those links need their extent, not every vertex
 /// of their mesh (the lighter hull lies inside the full one, its extent within 5 % of the link's size in any
 /// direction: see the test). rapier recomputes each hull's bounding box from all its vertices every step: G1's
-/// meshes have 23,091 hull vertices, 1,236 after this; BRUCE's 2,481, 1,136 (`cargo run --example hull_sizes`; `ictrl bench env --robot g1`
-/// went from 1,100 to 1,840 env-steps/s on one core). The feet keep their full hulls.
+/// meshes have 23,091 hull vertices, 1,236 after this; BRUCE's 2,481, 1,136
+/// (`cargo run --release -p ictrl-sim --example hull_sizes`). The feet keep their full hulls.
 fn lighter_hull(shape: &SharedShape) -> Option<SharedShape> {
     let points = shape.as_convex_polyhedron()?.points();
     if points.len() <= LIGHT_HULL_DIRECTIONS {

@@ -8,8 +8,8 @@
 //! Decisions (ours): multibody (reduced-coordinate) joints, since impulse joints cannot hold a humanoid up
 //! (FACTS.md); force-based motors with stiffness in N·m/rad; self-collisions off (the reference motions
 //! are kinematically valid and contacts between the robot's own links cost more than they add; the robot
-//! collides with the ground); the robot's solver settings at 120 Hz (or a policy's); bodies never sleep (a sleeping robot
-//! would ignore new PD targets, and a benchmark of sleeping robots measures nothing).
+//! collides with the ground); the robot's solver settings at 120 Hz (or a policy's); bodies never sleep (a
+//! sleeping robot would ignore new PD targets, and a benchmark of sleeping robots measures nothing).
 
 use std::sync::Arc;
 
