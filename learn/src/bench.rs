@@ -1,13 +1,23 @@
-//! Inference speed of a checkpoint's policy: batch-1 latency (what a real-time controller pays per
-//! step) and batched throughput (what vectorised rollouts and evaluation pay).
+//! Speed figures: a checkpoint's inference (batch-1 latency, what a real-time controller pays per step,
+//! and batched throughput, what vectorised rollouts and evaluation pay) and training throughput (PPO
+//! iterations end to end against the environments alone).
 
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use ictrl_sim::env::{ObsLayout, Track};
+use ictrl_sim::physics::RobotTemplate;
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::aps::Aps;
+use crate::config::TrainConfig;
+use crate::error::{LearnError, Result};
 use crate::policy::CheckpointPolicy;
+use crate::ppo::Ppo;
+use crate::rng::{derive_seed, stream};
+use crate::rollout::TrainEnvs;
 
 /// Measured inference speed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -72,6 +82,102 @@ pub fn bench_policy_with(dir: &Path, batch: usize, calls: usize) -> Result<Polic
         batch,
         batch_median_us,
         batch_obs_per_s: batch as f64 / (batch_median_us * 1e-6),
+    })
+}
+
+/// Training throughput of the default recipe (see [`bench_train`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainBench {
+    pub robot: String,
+    pub motions: Vec<String>,
+    pub envs: usize,
+    pub steps_per_env: usize,
+    pub epochs: usize,
+    pub minibatches: usize,
+    pub minibatch_size: usize,
+    pub iterations: usize,
+    /// Worker threads (environments and the actor/critic pair run on them).
+    pub threads: usize,
+    /// Median over iterations after the first two of `env steps / (rollout + update)`.
+    pub env_steps_per_s: f64,
+    /// The same environments stepped by the same policy's inference, without learning (median over as
+    /// many rollouts, after the training iterations).
+    pub env_only_steps_per_s: f64,
+    /// `env_steps_per_s / env_only_steps_per_s`.
+    pub ratio: f64,
+    /// Median time of one minibatch's forward, backward, clipping and Adam step (actor + critic), ms.
+    pub learner_ms_per_minibatch: f64,
+    /// Median split of one training iteration (s): stepping and resetting the environments, rollout
+    /// inference, the update.
+    pub env_s: f64,
+    pub inference_s: f64,
+    pub learner_s: f64,
+}
+
+/// Runs `iterations` PPO iterations of `config` from scratch on `tracks` with every epoch run (no KL early
+/// stop, so the learner's steady-state cost is measured), then as many rollouts without learning, and
+/// reports both rates and where an iteration's time goes. Nothing is written to disk.
+pub fn bench_train(
+    template: Arc<RobotTemplate>,
+    tracks: Vec<Arc<Track>>,
+    config: &TrainConfig,
+    iterations: usize,
+) -> Result<TrainBench> {
+    if iterations < 3 {
+        return Err(LearnError::Invalid(format!("iterations must be at least 3 (the first two are not counted), got {iterations}")));
+    }
+    let mut config = config.clone();
+    config.ppo.target_kl = None;
+    config.budget = crate::config::Budget::steps((iterations * config.ppo.batch_size()) as u64);
+    config.validate()?;
+    let dof = template.robot.dof();
+    let motions: Vec<(String, usize)> = tracks.iter().map(|t| (t.motion.clone(), t.len())).collect();
+    let mut ppo = Ppo::new(
+        config.ppo.clone(),
+        &config.actor_config(ObsLayout::actor(dof).size(), dof),
+        &config.critic_config(ObsLayout::critic(dof).size()),
+        config.seed,
+    )?;
+    let aps = Aps::new(&motions, config.aps.clone(), derive_seed(config.seed, stream::APS, 0))?;
+    let mut envs = TrainEnvs::new(template.clone(), &config.env, tracks, aps, config.ppo.num_envs, config.seed, 0, None)?;
+    let cancel = AtomicBool::new(false);
+    let lr = config.ppo.learning_rate;
+    let (mut rate, mut per_mb, mut env_s, mut inf_s, mut learn_s) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for i in 0..iterations {
+        let s = ppo.iterate(&mut envs, lr, &cancel)?.ok_or(LearnError::Cancelled)?;
+        if i < 2 {
+            continue;
+        }
+        rate.push(s.env_steps as f64 / (s.rollout_s + s.learner_s).max(1e-9));
+        per_mb.push(1e3 * s.learner_s / s.update.minibatches.max(1) as f64);
+        env_s.push(s.env_s);
+        inf_s.push(s.inference_s);
+        learn_s.push(s.learner_s);
+    }
+    let mut env_only = Vec::new();
+    for _ in 2..iterations {
+        let s = ppo.collect(&mut envs, &cancel)?.ok_or(LearnError::Cancelled)?;
+        env_only.push(s.env_steps as f64 / s.rollout_s.max(1e-9));
+    }
+    let env_steps_per_s = percentile(&mut rate, 0.5);
+    let env_only_steps_per_s = percentile(&mut env_only, 0.5);
+    Ok(TrainBench {
+        robot: template.robot.name().to_string(),
+        motions: motions.into_iter().map(|(m, _)| m).collect(),
+        envs: config.ppo.num_envs,
+        steps_per_env: config.ppo.num_steps,
+        epochs: config.ppo.update_epochs,
+        minibatches: config.ppo.num_minibatches,
+        minibatch_size: config.ppo.minibatch_size(),
+        iterations,
+        threads: rayon::current_num_threads(),
+        env_steps_per_s,
+        env_only_steps_per_s,
+        ratio: env_steps_per_s / env_only_steps_per_s,
+        learner_ms_per_minibatch: percentile(&mut per_mb, 0.5),
+        env_s: percentile(&mut env_s, 0.5),
+        inference_s: percentile(&mut inf_s, 0.5),
+        learner_s: percentile(&mut learn_s, 0.5),
     })
 }
 

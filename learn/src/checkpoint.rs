@@ -7,7 +7,7 @@
 //! OUT/ckpt-00000040/         a complete checkpoint (the newest `keep_checkpoints` are kept)
 //!     config.json            the whole TrainConfig (env, networks, PPO, APS, robot, motions, seed)
 //!     agent.bpk              burn record (burnpack) of the actor and the critic
-//!     optimizer.bpk          burn record of the Adam state
+//!     optimizer.bpk          burn's optimizer record of the Adam state (`AdamConfig::init().load` reads it)
 //!     state.json             TrainState: counters, normalisers, reward scaler, APS, random streams
 //!     policy/                the inference export (a few MB): what `CheckpointPolicy::load` reads
 //!         config.json        PolicyConfig: robot, joints, actor network config, δ, motions
@@ -34,9 +34,10 @@ use serde::{Deserialize, Serialize};
 use crate::aps::ApsState;
 use crate::config::TrainConfig;
 use crate::error::{LearnError, Result};
-use crate::networks::{ActorConfig, Agent, CriticConfig};
+use crate::fused::FusedAgent;
+use crate::networks::{ActorConfig, CriticConfig};
 use crate::normalizer::{ObsNormalizer, RewardScaler};
-use crate::ppo::{Ppo, adam};
+use crate::ppo::Ppo;
 use crate::rng::RngState;
 
 /// Version of the checkpoint layout; bumped when files change incompatibly.
@@ -123,9 +124,10 @@ pub fn save(
     fs::create_dir_all(&policy_dir).map_err(LearnError::io(format!("creating {}", policy_dir.display())))?;
 
     write_json(&stage.join(CONFIG_FILE), config)?;
-    save_record(ppo.agent.clone().into_record(), &stage.join(AGENT_FILE))?;
+    let agent = ppo.agent.to_burn();
+    save_record(agent.clone().into_record(), &stage.join(AGENT_FILE))?;
     let opt_path = stage.join(OPTIMIZER_FILE);
-    ppo.optimizer.save(&opt_path).map_err(|e| record_error(&opt_path, e))?;
+    ppo.agent.save_optimizer(&opt_path)?;
     sync_file(&opt_path)?;
     write_json(&stage.join(STATE_FILE), state)?;
 
@@ -142,7 +144,7 @@ pub fn save(
         solver: config.env.solver,
     };
     write_json(&policy_dir.join(CONFIG_FILE), &policy)?;
-    save_record(ppo.agent.actor.clone().into_record(), &policy_dir.join(ACTOR_FILE))?;
+    save_record(agent.actor.into_record(), &policy_dir.join(ACTOR_FILE))?;
     write_json(&policy_dir.join(NORMALIZER_FILE), &ppo.actor_norm)?;
     sync_dir(&policy_dir);
     sync_dir(&stage);
@@ -257,20 +259,15 @@ pub fn load(run_dir: &Path) -> Result<LoadedCheckpoint> {
 
 /// Rebuilds the learner of a checkpoint: weights, optimizer state, normalisers, reward scaler and random
 /// streams. `actor` and `critic` are the configs the run uses (from its saved config).
-pub fn restore_ppo(
-    ckpt: &LoadedCheckpoint,
-    actor: &ActorConfig,
-    critic: &CriticConfig,
-    device: &Device,
-) -> Result<Ppo> {
-    let mut ppo = Ppo::new(ckpt.config.ppo.clone(), actor, critic, ckpt.config.seed, device)?;
+pub fn restore_ppo(ckpt: &LoadedCheckpoint, actor: &ActorConfig, critic: &CriticConfig) -> Result<Ppo> {
+    let mut ppo = Ppo::new(ckpt.config.ppo.clone(), actor, critic, ckpt.config.seed)?;
     let agent_path = ckpt.dir.join(AGENT_FILE);
     let record = load_record(&agent_path)?;
-    let agent: Agent = ppo.agent.clone().try_load_record(record).map_err(|e| record_error(&agent_path, e))?;
-    ppo.agent = agent;
-    let opt_path = ckpt.dir.join(OPTIMIZER_FILE);
-    require_file(&opt_path)?;
-    ppo.optimizer = adam().load(&opt_path).map_err(|e| record_error(&opt_path, e))?;
+    let agent = crate::networks::Agent::new(actor, critic, &Device::flex())
+        .try_load_record(record)
+        .map_err(|e| record_error(&agent_path, e))?;
+    ppo.agent = FusedAgent::from_burn(&agent).map_err(|e| record_error(&agent_path, e))?;
+    ppo.agent.load_optimizer(&ckpt.dir.join(OPTIMIZER_FILE))?;
     let s = &ckpt.state;
     let corrupt = |detail: String| LearnError::CorruptCheckpoint { path: ckpt.dir.join(STATE_FILE), detail };
     if s.actor_norm.dim() != actor.obs_dim || s.critic_norm.dim() != critic.obs_dim {

@@ -365,6 +365,9 @@ pub struct TrainChoices {
     pub domain_randomization: bool,
     pub num_envs: Option<usize>,
     pub num_steps: Option<usize>,
+    /// PPO epochs per batch and minibatches per epoch (a new run's; a resumed run keeps its own).
+    pub update_epochs: Option<usize>,
+    pub num_minibatches: Option<usize>,
     /// Fraction of random-start episodes; `None` keeps the resumed run's (0 for a new run).
     pub rsi_fraction: Option<f64>,
     /// Target KL of the adaptive learning rate; `None` keeps the resumed run's (constant for a new run).
@@ -400,6 +403,12 @@ impl TrainChoices {
             config.ppo.num_steps = n;
             config.ppo.num_minibatches = config.ppo.num_minibatches.min(config.ppo.batch_size().max(1));
         }
+        if let Some(n) = self.update_epochs {
+            config.ppo.update_epochs = n;
+        }
+        if let Some(n) = self.num_minibatches {
+            config.ppo.num_minibatches = n;
+        }
         config.aps.rsi_fraction = self.rsi_fraction.or(resumed.map(|c| c.aps.rsi_fraction)).unwrap_or(0.0);
         config.ppo.desired_kl = self.desired_kl.or(resumed.and_then(|c| c.ppo.desired_kl));
         config.env.eval_noise_deg = self.ref_noise_deg.or(resumed.map(|c| c.env.eval_noise_deg)).unwrap_or(0.0);
@@ -429,6 +438,8 @@ mod tests {
             domain_randomization: true,
             num_envs: None,
             num_steps: None,
+            update_epochs: None,
+            num_minibatches: None,
             rsi_fraction: None,
             desired_kl: None,
             ref_noise_deg: None,
@@ -454,5 +465,15 @@ mod tests {
             let err = TrainChoices { ref_noise_deg: Some(bad), ..choices() }.config(None).expect_err("bad noise");
             assert!(err.to_string().contains("noise"), "{err}");
         }
+    }
+
+    #[test]
+    fn the_update_recipe_is_a_choice_checked_against_the_batch() {
+        let c = TrainChoices { update_epochs: Some(2), num_minibatches: Some(8), ..choices() }.config(None).expect("ok");
+        assert_eq!((c.ppo.update_epochs, c.ppo.num_minibatches, c.ppo.minibatch_size()), (2, 8, 256));
+        let err = TrainChoices { update_epochs: Some(0), ..choices() }.config(None).expect_err("0 epochs");
+        assert!(err.to_string().contains("update_epochs"), "{err}");
+        let err = TrainChoices { num_minibatches: Some(4096), ..choices() }.config(None).expect_err("too many");
+        assert!(err.to_string().contains("num_minibatches"), "{err}");
     }
 }

@@ -8,13 +8,14 @@
 //! | `aps.rs` | the Automatic Priority Scheduler, paper Algorithm 1 |
 //! | `buffer.rs` | the rollout buffer and GAE |
 //! | `rollout.rs` | [`RolloutEnv`], and [`TrainEnvs`]: the vectorised environments with auto-reset driven by the APS |
-//! | `ppo.rs` | PPO: rollout → GAE → clipped losses over minibatch epochs |
+//! | `fused/` | the networks as fused CPU code (GEMM, ELU, hand-derived backward, clipping + Adam) for training and inference |
+//! | `ppo.rs` | PPO: rollout → GAE → clipped losses (and their gradients) over minibatch epochs |
 //! | `config.rs` | [`TrainConfig`] (env, networks, PPO hyper-parameters, APS, budget) and its defaults |
 //! | `checkpoint.rs` | the run directory, atomic checkpoints, resume, the inference export |
 //! | `policy.rs` | [`CheckpointPolicy`], a trained policy as an [`ictrl_sim::env::Policy`] |
 //! | `eval.rs` | evaluation of any policy over motions × episodes × noise levels (SPEC §9 metrics) |
 //! | `trainer.rs` | [`train`]: the loop with budget, `metrics.jsonl`, checkpoints and cancel |
-//! | `bench.rs` | [`bench_policy`]: inference latency and throughput |
+//! | `bench.rs` | [`bench_policy`]: inference latency and throughput; [`bench_train`]: training throughput |
 //! | `rng.rs` | seed derivation and resumable random streams |
 //!
 //! Entry points for the CLI and the server:
@@ -25,8 +26,8 @@
 //! - [`bench_policy`]`(dir) -> Result<PolicyBench>`
 //! - [`checkpoint::describe`]`(run_dir) -> Result<CheckpointInfo>` (for listing checkpoints)
 //!
-//! Networks run on burn's pure-Rust `flex` CPU backend (`Device::flex()`; training on
-//! `Device::flex().autodiff()`).
+//! The networks are burn modules (definition, initialisation, checkpoint records); training and inference
+//! run them through [`fused`], which converts at checkpoint boundaries.
 
 pub mod aps;
 pub mod bench;
@@ -35,7 +36,7 @@ pub mod checkpoint;
 pub mod config;
 mod error;
 pub mod eval;
-pub mod inference;
+pub mod fused;
 pub mod networks;
 pub mod normalizer;
 pub mod policy;
@@ -45,7 +46,7 @@ pub mod rollout;
 pub mod trainer;
 
 pub use aps::{Aps, ApsConfig, ApsState, ClipEnd, MotionPriority};
-pub use bench::{BENCH_BATCH, PolicyBench, bench_policy, bench_policy_with};
+pub use bench::{BENCH_BATCH, PolicyBench, TrainBench, bench_policy, bench_policy_with, bench_train};
 pub use checkpoint::{CheckpointInfo, LoadedCheckpoint, PolicyConfig, TrainState};
 pub use config::{Budget, NetworkConfig, PpoConfig, TrainChoices, TrainConfig};
 pub use error::{LearnError, Result};

@@ -8,6 +8,9 @@
 //! - [`Agent`]: both, as one module, optimised by one Adam with one global gradient norm (as CleanRL's
 //!   `Agent`).
 //!
+//! These burn modules define the networks, their initialisation and the checkpoint format; training and
+//! inference run the same networks through [`crate::fused`], which converts at checkpoint boundaries.
+//!
 //! Activation: **ELU**. Eight hidden layers are deep for an MLP; tanh saturates and shrinks gradients
 //! through such a stack, while ELU keeps them flowing and stays smooth (unlike ReLU). ELU is also what the
 //! IsaacGym locomotion stack (legged_gym / rsl_rl) uses for these policies.
@@ -203,6 +206,16 @@ impl Agent {
     pub fn new(actor: &ActorConfig, critic: &CriticConfig, device: &Device) -> Self {
         Self { actor: actor.init(device), critic: critic.init(device) }
     }
+}
+
+/// A `[rows, cols]` tensor from row-major data.
+pub(crate) fn tensor2(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(data, [rows, cols]), device)
+}
+
+/// A tensor's values as `f32`s.
+pub(crate) fn to_vec<const D: usize>(t: Tensor<D>) -> crate::Result<Vec<f32>> {
+    t.into_data().try_into_vec::<f32>().map_err(|e| crate::LearnError::Invalid(format!("tensor data: {e:?}")))
 }
 
 /// A linear layer with (semi-)orthogonal weights times `gain` and zero bias (PyTorch `orthogonal_` on the

@@ -1,6 +1,6 @@
 //! A trained policy loaded from its inference export, as an [`ictrl_sim::env::Policy`]: deterministic
-//! (the Gaussian mean), actor observation normalised with the saved statistics, CPU inference on a `.valid()`
-//! burn model.
+//! (the Gaussian mean), actor observation normalised with the saved statistics, inference through the
+//! fused MLP ([`crate::fused`], the code training uses) on weights read from the burn record.
 
 use std::path::{Path, PathBuf};
 
@@ -13,10 +13,8 @@ use crate::checkpoint::{
     self, ACTOR_FILE, CHECKPOINT_FORMAT, CONFIG_FILE, LATEST_FILE, NORMALIZER_FILE, POLICY_DIR, PolicyConfig,
 };
 use crate::error::{LearnError, Result};
-use crate::inference::DenseMlp;
-use crate::networks::Actor;
+use crate::fused::{Net, net_from_burn};
 use crate::normalizer::ObsNormalizer;
-use crate::ppo::{tensor2, to_vec};
 
 /// A policy read from a checkpoint.
 #[derive(Debug, Clone)]
@@ -24,11 +22,9 @@ pub struct CheckpointPolicy {
     name: String,
     dir: PathBuf,
     config: PolicyConfig,
-    actor: Actor,
-    /// The actor's mean network for batch-1 calls ([`crate::inference`]).
-    dense: DenseMlp,
+    /// The actor's mean network.
+    actor: Net,
     normalizer: ObsNormalizer,
-    device: Device,
 }
 
 impl CheckpointPolicy {
@@ -73,8 +69,8 @@ impl CheckpointPolicy {
         let actor =
             a.init(&device).try_load_record(record).map_err(|e| checkpoint::record_error(&actor_path, e))?.valid();
         let name = checkpoint_id(given);
-        let dense = DenseMlp::from_mlp(&actor.mlp)?;
-        Ok(Self { name, dir: policy_dir, config, actor, dense, normalizer, device })
+        let actor = net_from_burn(&actor.mlp)?;
+        Ok(Self { name, dir: policy_dir, config, actor, normalizer })
     }
 
     /// The policy's id: the run (or checkpoint) directory name.
@@ -123,7 +119,7 @@ impl CheckpointPolicy {
     }
 
     /// Mean actions for a batch of raw actor observations (`[n, obs_dim]` row-major) → `[n, dof]`. One
-    /// observation goes through plain matrix-vector products, batches through burn (equal up to float
+    /// observation goes through matrix-vector products, batches through matrix products (equal up to float
     /// summation order).
     pub fn act_batch(&self, actor_obs: &[f32]) -> Result<Vec<f32>> {
         let d = self.obs_dim();
@@ -132,10 +128,7 @@ impl CheckpointPolicy {
         }
         let n = actor_obs.len() / d;
         let obs = self.normalizer.normalize(actor_obs);
-        if n == 1 {
-            return Ok(self.dense.forward(&obs));
-        }
-        to_vec(self.actor.forward(tensor2(obs, n, d, &self.device)))
+        Ok(self.actor.forward(&obs, n))
     }
 }
 

@@ -3,17 +3,16 @@
 //! over `update_epochs × num_minibatches`, (4) statistics for the log. Implementation details follow
 //! "The 37 implementation details of PPO" (Huang et al. 2022); the numbers in comments refer to it.
 //!
-//! Rollout inference runs on a `.valid()` snapshot of the agent (no autodiff graph, FACTS.md), batched over
-//! the environments: one actor and one critic forward per step for all of them. Actions are sampled on the
-//! CPU from the Gaussian with a resumable ChaCha8 stream. The update runs on the autodiff device.
+//! The networks are the fused CPU implementation of [`crate::fused`]: rollout inference is one batched
+//! actor and critic forward per step for all environments; each minibatch's losses are differentiated by
+//! hand here (the Gaussian log-density, the clipped surrogate, the clipped value loss and the entropy
+//! bonus), the actor's and the critic's backward passes run on the two cores at once, then one global-norm
+//! clip and one Adam step update both. Actions are sampled on the CPU from the Gaussian with a resumable
+//! ChaCha8 stream.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use burn::module::{Module, ModuleVisitor, Param};
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::prelude::*;
-use burn::tensor::TensorData;
 use ictrl_sim::env::RewardTerms;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -23,23 +22,18 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::buffer::RolloutBuffer;
 use crate::config::PpoConfig;
 use crate::error::{LearnError, Result};
-use crate::networks::{ActorConfig, Agent, CriticConfig, HALF_LN_2PI};
+use crate::fused::{FusedAgent, PolicyNet, ValueNet};
+use crate::networks::{ActorConfig, CriticConfig, HALF_LN_2PI};
 use crate::normalizer::{ObsNormalizer, RewardScaler};
 use crate::rng::{derive_seed, stream};
 use crate::rollout::{EpisodeRecord, RolloutEnv};
 
-/// Adam's ε (CleanRL sets 1e-5, detail 3).
-const ADAM_EPS: f32 = 1e-5;
-
-/// The learner: agent, optimizer, normalisers, random streams and the rollout buffer.
+/// The learner: agent (with its Adam state), normalisers, random streams and the rollout buffer.
 pub struct Ppo {
     pub config: PpoConfig,
     pub actor_config: ActorConfig,
     pub critic_config: CriticConfig,
-    /// The training device (autodiff).
-    device: Device,
-    pub agent: Agent,
-    pub optimizer: ModuleOptimizer,
+    pub agent: FusedAgent,
     pub actor_norm: ObsNormalizer,
     pub critic_norm: ObsNormalizer,
     /// Used when `config.norm_reward`.
@@ -90,18 +84,10 @@ pub struct IterationStats {
 
 impl Ppo {
     /// A fresh learner for environments of the given sizes.
-    pub fn new(
-        config: PpoConfig,
-        actor: &ActorConfig,
-        critic: &CriticConfig,
-        seed: u64,
-        device: &Device,
-    ) -> Result<Self> {
+    pub fn new(config: PpoConfig, actor: &ActorConfig, critic: &CriticConfig, seed: u64) -> Result<Self> {
         config.validate()?;
-        let device = device.clone().autodiff();
-        let agent = Agent::new(actor, critic, &device);
         Ok(Self {
-            optimizer: adam(),
+            agent: FusedAgent::new(actor, critic)?,
             actor_norm: ObsNormalizer::new(actor.obs_dim, config.obs_clip),
             critic_norm: ObsNormalizer::new(critic.obs_dim, config.obs_clip),
             reward_scaler: RewardScaler::new(config.num_envs, config.gamma, config.reward_clip),
@@ -114,17 +100,10 @@ impl Ppo {
                 critic.obs_dim,
                 actor.action_dim,
             ),
-            agent,
-            device,
             config,
             actor_config: actor.clone(),
             critic_config: critic.clone(),
         })
-    }
-
-    /// The training device (autodiff).
-    pub fn device(&self) -> &Device {
-        &self.device
     }
 
     /// One PPO iteration: collect a rollout, compute GAE, update. Returns `None` when `cancel` was raised
@@ -136,12 +115,7 @@ impl Ppo {
         learning_rate: f64,
         cancel: &AtomicBool,
     ) -> Result<Option<IterationStats>> {
-        if envs.num_envs() != self.config.num_envs {
-            return Err(LearnError::Invalid("environment count differs from the PPO config".into()));
-        }
-        let t0 = Instant::now();
-        let Some(mut stats) = self.collect_rollout(envs, cancel)? else { return Ok(None) };
-        stats.rollout_s = t0.elapsed().as_secs_f64();
+        let Some(mut stats) = self.collect(envs, cancel)? else { return Ok(None) };
         let t1 = Instant::now();
         let (update, cancelled) = self.update(learning_rate, cancel)?;
         stats.update = update;
@@ -150,13 +124,22 @@ impl Ppo {
         Ok(Some(stats))
     }
 
-    /// (1) Rollout and (2) GAE into the buffer.
+    /// (1) Rollout and (2) GAE into the buffer, without learning from it (what [`Self::iterate`] does
+    /// first; alone, it measures the environments and inference of a training iteration).
+    pub fn collect<E: RolloutEnv>(&mut self, envs: &mut E, cancel: &AtomicBool) -> Result<Option<IterationStats>> {
+        if envs.num_envs() != self.config.num_envs {
+            return Err(LearnError::Invalid("environment count differs from the PPO config".into()));
+        }
+        let t0 = Instant::now();
+        let Some(mut stats) = self.collect_rollout(envs, cancel)? else { return Ok(None) };
+        stats.rollout_s = t0.elapsed().as_secs_f64();
+        Ok(Some(stats))
+    }
+
     fn collect_rollout<E: RolloutEnv>(&mut self, envs: &mut E, cancel: &AtomicBool) -> Result<Option<IterationStats>> {
         let (n, steps) = (self.config.num_envs, self.config.num_steps);
-        let (da, dc, dof) = (envs.actor_dim(), envs.critic_dim(), envs.dof());
-        let policy = self.agent.valid(); // inference snapshot, no autodiff
-        let infer = self.device.clone().without_autodiff();
-        let log_std = to_vec(policy.actor.log_std())?;
+        let dof = envs.dof();
+        let log_std = self.agent.actor.log_std.value.clone();
         let std: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
         // log N(u | μ, σ) = −½ε² − Σ log σ − A·½ ln 2π with u = μ + σ ε
         let logp_const = -log_std.iter().sum::<f32>() - dof as f32 * HALF_LN_2PI;
@@ -173,8 +156,9 @@ impl Ppo {
             let actor_obs = self.actor_norm.normalize(envs.actor_obs());
             let critic_obs = self.critic_norm.normalize(envs.critic_obs());
             let ti = Instant::now();
-            let mean = to_vec(policy.actor.forward(tensor2(actor_obs.clone(), n, da, &infer)))?;
-            let values = to_vec(policy.critic.forward(tensor2(critic_obs.clone(), n, dc, &infer)))?;
+            let FusedAgent { actor, critic, .. } = &mut self.agent;
+            let (mean, values) =
+                rayon::join(|| actor.mean(&actor_obs, n).to_vec(), || critic.value(&critic_obs, n).to_vec());
             stats.inference_s += ti.elapsed().as_secs_f64();
 
             let mut actions = vec![0.0f32; n * dof];
@@ -200,23 +184,23 @@ impl Ppo {
             // Time-limit bootstrap: the clip ended, not the robot; add γ·V(final observation).
             let finals: Vec<usize> = (0..n).filter(|&e| batch.final_critic_obs[e].is_some()).collect();
             if !finals.is_empty() {
-                let mut rows = Vec::with_capacity(finals.len() * dc);
+                let mut rows = Vec::with_capacity(finals.len() * envs.critic_dim());
                 for obs in batch.final_critic_obs.iter().flatten() {
                     rows.extend(self.critic_norm.normalize(obs));
                 }
                 let ti = Instant::now();
-                let v = to_vec(policy.critic.forward(tensor2(rows, finals.len(), dc, &infer)))?;
-                stats.inference_s += ti.elapsed().as_secs_f64();
-                for (&e, v) in finals.iter().zip(v) {
+                let v = self.agent.critic.value(&rows, finals.len());
+                for (&e, &v) in finals.iter().zip(v) {
                     rewards[e] += self.config.gamma * f64::from(v);
                 }
+                stats.inference_s += ti.elapsed().as_secs_f64();
             }
             let rewards: Vec<f32> = rewards.iter().map(|&r| r as f32).collect();
             self.buffer.store(t, &actor_obs, &critic_obs, &actions, &logprobs, &values, &rewards, &batch.ended);
             stats.finished.extend(batch.finished);
         }
         let critic_obs = self.critic_norm.normalize(envs.critic_obs());
-        let next_values = to_vec(policy.critic.forward(tensor2(critic_obs, n, dc, &infer)))?;
+        let next_values = self.agent.critic.value(&critic_obs, n).to_vec();
         self.buffer.compute_gae(&next_values, self.config.gamma, self.config.gae_lambda);
 
         let count = (n * steps) as f64;
@@ -233,7 +217,6 @@ impl Ppo {
         let batch = self.buffer.len();
         let mb_size = cfg.minibatch_size();
         let mut idx: Vec<usize> = (0..batch).collect();
-        let mut agent = self.agent.clone();
         let mut s = UpdateStats::default();
         let mut cancelled = false;
         'epochs: for _epoch in 0..cfg.update_epochs {
@@ -244,9 +227,8 @@ impl Ppo {
                     cancelled = true;
                     break 'epochs;
                 }
-                let mb = self.minibatch(&idx[k * mb_size..(k + 1) * mb_size], cfg.norm_adv);
-                let (next, losses) = self.step_minibatch(agent, mb, learning_rate)?;
-                agent = next;
+                let mb = Minibatch::gather(&self.buffer, &idx[k * mb_size..(k + 1) * mb_size], cfg.norm_adv);
+                let losses = self.step_minibatch(&mb, learning_rate);
                 s.policy_loss += losses.policy_loss;
                 s.value_loss += losses.value_loss;
                 s.entropy += losses.entropy;
@@ -265,7 +247,6 @@ impl Ppo {
                 break;
             }
         }
-        self.agent = agent;
         let m = s.minibatches.max(1) as f64;
         for v in [
             &mut s.policy_loss,
@@ -282,9 +263,39 @@ impl Ppo {
         Ok((s, cancelled))
     }
 
-    /// Gathers the rows `rows` of the buffer into tensors on the training device.
-    fn minibatch(&self, rows: &[usize], norm_adv: bool) -> Minibatch {
-        let b = &self.buffer;
+    fn step_minibatch(&mut self, mb: &Minibatch, learning_rate: f64) -> UpdateStats {
+        learner_step(&mut self.agent, mb, &self.config, learning_rate)
+    }
+}
+
+/// One learner step on a minibatch: the losses and their gradients (actor and critic on two threads),
+/// global gradient clipping and an Adam step. Returns the losses and diagnostics of the minibatch.
+pub fn learner_step(agent: &mut FusedAgent, mb: &Minibatch, cfg: &PpoConfig, learning_rate: f64) -> UpdateStats {
+    let FusedAgent { actor, critic, .. } = agent;
+    let ((policy, actor_sq), (value_loss, critic_sq)) = rayon::join(
+        || (policy_loss(actor, mb, cfg), actor.grad_squares()),
+        || (value_loss(critic, mb, cfg), critic.grad_squares()),
+    );
+    let grad_norm = agent.clip_and_step_with(learning_rate, cfg.max_grad_norm, actor_sq + critic_sq);
+    UpdateStats { value_loss, grad_norm, ..policy }
+}
+
+/// One minibatch (row-major, normalised observations), gathered from the rollout buffer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Minibatch {
+    pub rows: usize,
+    pub actor_obs: Vec<f32>,
+    pub critic_obs: Vec<f32>,
+    pub actions: Vec<f32>,
+    pub logprobs: Vec<f32>,
+    pub advantages: Vec<f32>,
+    pub returns: Vec<f32>,
+    pub values: Vec<f32>,
+}
+
+impl Minibatch {
+    /// Gathers the rows `rows` of the buffer.
+    fn gather(b: &RolloutBuffer, rows: &[usize], norm_adv: bool) -> Self {
         let gather = |src: &[f32], dim: usize| {
             let mut out = Vec::with_capacity(rows.len() * dim);
             for &r in rows {
@@ -301,143 +312,125 @@ impl Ppo {
             let std = var.sqrt() + 1e-8;
             adv.iter_mut().for_each(|a| *a = ((f64::from(*a) - mean) / std) as f32);
         }
-        let d = &self.device;
-        let m = rows.len();
-        Minibatch {
-            actor_obs: tensor2(gather(&b.actor_obs, b.actor_dim), m, b.actor_dim, d),
-            critic_obs: tensor2(gather(&b.critic_obs, b.critic_dim), m, b.critic_dim, d),
-            actions: tensor2(gather(&b.actions, b.action_dim), m, b.action_dim, d),
-            logprobs: tensor1(gather(&b.logprobs, 1), d),
-            advantages: tensor1(adv, d),
-            returns: tensor1(gather(&b.returns, 1), d),
-            values: tensor1(gather(&b.values, 1), d),
+        Self {
+            rows: rows.len(),
+            actor_obs: gather(&b.actor_obs, b.actor_dim),
+            critic_obs: gather(&b.critic_obs, b.critic_dim),
+            actions: gather(&b.actions, b.action_dim),
+            logprobs: gather(&b.logprobs, 1),
+            advantages: adv,
+            returns: gather(&b.returns, 1),
+            values: gather(&b.values, 1),
         }
     }
+}
 
-    /// Losses on one minibatch, backward, global gradient clipping and an Adam step.
-    fn step_minibatch(&mut self, agent: Agent, mb: Minibatch, learning_rate: f64) -> Result<(Agent, UpdateStats)> {
-        let cfg = &self.config;
-        let clip = cfg.clip_coef as f32;
-        let mean = agent.actor.forward(mb.actor_obs); // [mb, A]
-        let newlogprob = agent.actor.log_prob(mean, mb.actions); // [mb]
-        let entropy = agent.actor.entropy(); // [1]
-        let newvalue = agent.critic.forward(mb.critic_obs); // [mb]
-        let logratio = newlogprob - mb.logprobs; // [mb]
-        let ratio = logratio.clone().exp();
+/// The policy's part of the loss, `pg_loss − ent_coef · entropy`, and its gradient into the actor
+/// (`∂/∂mean` through the MLP, `∂/∂log σ` directly). Returns the policy statistics (value loss and gradient
+/// norm left at 0).
+///
+/// With `z = (u − μ)/σ`: `log π = Σⱼ (−½zⱼ² − log σⱼ − ½ ln 2π)`, `r = exp(log π − log π_old)`,
+/// `pg_loss = mean(max(−A·r, −A·clip(r, 1 ± ε)))` (detail 8). The gradient flows through `r` only where the
+/// unclipped term is the larger (elsewhere the clipped term is constant in `r`):
+/// `∂pg/∂log πᵢ = −Aᵢ·rᵢ/m`, `∂log πᵢ/∂μᵢⱼ = zᵢⱼ/σⱼ`, `∂log πᵢ/∂log σⱼ = zᵢⱼ² − 1`, and the entropy
+/// `Σⱼ (log σⱼ + ½ + ½ ln 2π)` has `∂/∂log σⱼ = 1`.
+pub fn policy_loss(actor: &mut PolicyNet, mb: &Minibatch, cfg: &PpoConfig) -> UpdateStats {
+    let rows = mb.rows;
+    actor.forward(&mb.actor_obs, rows);
+    let dim = actor.log_std.value.len();
+    let log_std = &actor.log_std.value;
+    let inv_std: Vec<f32> = log_std.iter().map(|l| 1.0 / l.exp()).collect();
+    let clip = cfg.clip_coef as f32;
+    let inv_m = 1.0 / rows as f32;
+    let mut d_mean = vec![0.0f32; rows * dim];
+    let mut d_log_std = vec![0.0f64; dim];
+    let (mut pg_loss, mut old_kl, mut kl, mut clipped) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    let mut z = vec![0.0f32; dim];
+    for i in 0..rows {
+        let mean = &actor.ws.out[i * dim..(i + 1) * dim];
+        let actions = &mb.actions[i * dim..(i + 1) * dim];
+        let mut logp = 0.0f32;
+        for j in 0..dim {
+            z[j] = (actions[j] - mean[j]) * inv_std[j];
+            logp += (z[j] * z[j] * -0.5 - log_std[j]) - HALF_LN_2PI;
+        }
+        let logratio = logp - mb.logprobs[i];
+        let ratio = logratio.exp();
+        // Diagnostics (detail 12): KL estimators and the clip fraction.
+        old_kl += f64::from(-logratio);
+        kl += f64::from((ratio - 1.0) - logratio);
+        clipped += usize::from((ratio - 1.0).abs() > clip);
 
-        // Diagnostics without gradient: KL estimators (detail 12) and the clip fraction.
-        let lr_v = to_vec(logratio.detach())?;
-        let r_v = to_vec(ratio.clone().detach())?;
-        let k = lr_v.len().max(1) as f64;
-        let old_approx_kl = lr_v.iter().map(|&l| -f64::from(l)).sum::<f64>() / k;
-        let approx_kl = r_v.iter().zip(&lr_v).map(|(&r, &l)| f64::from((r - 1.0) - l)).sum::<f64>() / k;
-        let clipfrac = r_v.iter().filter(|&&r| (r - 1.0).abs() > clip).count() as f64 / k;
+        let adv = mb.advantages[i];
+        let unclipped = -adv * ratio;
+        let clipped_term = -adv * ratio.clamp(1.0 - clip, 1.0 + clip);
+        pg_loss += f64::from(unclipped.max(clipped_term));
+        if unclipped >= clipped_term {
+            let d_logp = -adv * inv_m * ratio;
+            for j in 0..dim {
+                d_mean[i * dim + j] = d_logp * z[j] * inv_std[j];
+                d_log_std[j] += f64::from(d_logp * (z[j] * z[j] - 1.0));
+            }
+        }
+    }
+    let ent_coef = cfg.ent_coef as f32;
+    let d_log_std: Vec<f32> = d_log_std.iter().map(|&d| d as f32 - ent_coef).collect();
+    let entropy = log_std.iter().map(|&l| f64::from(l) + 0.5 + f64::from(HALF_LN_2PI)).sum::<f64>();
+    actor.backward(&mb.actor_obs, &d_mean, &d_log_std);
+    let k = rows.max(1) as f64;
+    UpdateStats {
+        policy_loss: pg_loss / k,
+        entropy,
+        old_approx_kl: old_kl / k,
+        approx_kl: kl / k,
+        clipfrac: clipped as f64 / k,
+        ..Default::default()
+    }
+}
 
-        // Clipped surrogate objective (detail 8).
-        let adv = mb.advantages;
-        let pg_loss1 = adv.clone().neg() * ratio.clone();
-        let pg_loss2 = adv.neg() * ratio.clamp(1.0 - clip, 1.0 + clip);
-        let pg_loss = pg_loss1.max_pair(pg_loss2).mean();
-
-        // Value loss, optionally clipped (detail 9).
-        let v_loss = if cfg.clip_vloss {
-            let unclipped = (newvalue.clone() - mb.returns.clone()).powi_scalar(2);
-            let clipped = mb.values.clone() + (newvalue - mb.values).clamp(-clip, clip);
-            let clipped = (clipped - mb.returns).powi_scalar(2);
-            unclipped.max_pair(clipped).mean().mul_scalar(0.5)
+/// The value loss `½·mean((V − R)²)`, or with `clip_vloss` `½·mean(max((V − R)², (V_clip − R)²))` where
+/// `V_clip = V_old + clip(V − V_old, ±ε)` (detail 9), weighted by `vf_coef`; its gradient into the critic.
+/// Returns the (unweighted) value loss.
+pub fn value_loss(critic: &mut ValueNet, mb: &Minibatch, cfg: &PpoConfig) -> f64 {
+    let rows = mb.rows;
+    critic.forward(&mb.critic_obs, rows);
+    let clip = cfg.clip_coef as f32;
+    let scale = cfg.vf_coef as f32 / rows as f32;
+    let mut d_value = vec![0.0f32; rows];
+    let mut loss = 0.0f64;
+    for i in 0..rows {
+        let (v, ret, old) = (critic.ws.out[i], mb.returns[i], mb.values[i]);
+        let unclipped = (v - ret) * (v - ret);
+        if cfg.clip_vloss {
+            let delta = v - old;
+            let v_clip = old + delta.clamp(-clip, clip);
+            let clipped = (v_clip - ret) * (v_clip - ret);
+            if unclipped >= clipped {
+                loss += f64::from(unclipped);
+                d_value[i] = (v - ret) * scale;
+            } else {
+                loss += f64::from(clipped);
+                d_value[i] = if delta.abs() < clip { (v_clip - ret) * scale } else { 0.0 };
+            }
         } else {
-            (newvalue - mb.returns).powi_scalar(2).mean().mul_scalar(0.5)
-        };
-
-        // Entropy bonus and the total loss (detail 10).
-        let loss = pg_loss.clone() - entropy.clone().mul_scalar(cfg.ent_coef) + v_loss.clone().mul_scalar(cfg.vf_coef);
-        let stats = UpdateStats {
-            policy_loss: f64::from(pg_loss.into_scalar::<f32>()),
-            value_loss: f64::from(v_loss.into_scalar::<f32>()),
-            entropy: f64::from(entropy.into_scalar::<f32>()),
-            old_approx_kl,
-            approx_kl,
-            clipfrac,
-            ..Default::default()
-        };
-
-        let mut grads = GradientsParams::from_grads(loss.backward(), &agent);
-        // Global gradient clipping (detail 11; burn's own clipping is per parameter tensor).
-        let grad_norm = clip_grad_norm(&agent, &mut grads, cfg.max_grad_norm);
-        let agent = self.optimizer.step(learning_rate, agent, grads);
-        Ok((agent, UpdateStats { grad_norm, ..stats }))
-    }
-}
-
-/// Adam with CleanRL's ε.
-pub fn adam() -> ModuleOptimizer {
-    AdamConfig::new().with_epsilon(ADAM_EPS).init()
-}
-
-/// Tensors of one minibatch (training device).
-struct Minibatch {
-    actor_obs: Tensor<2>,
-    critic_obs: Tensor<2>,
-    actions: Tensor<2>,
-    logprobs: Tensor<1>,
-    advantages: Tensor<1>,
-    returns: Tensor<1>,
-    values: Tensor<1>,
-}
-
-/// Scales all gradients by `min(1, max_norm / ‖g‖)` with `‖g‖` the norm over every parameter together
-/// (PyTorch `clip_grad_norm_`). Returns `‖g‖` before clipping.
-fn clip_grad_norm<M: Module>(module: &M, grads: &mut GradientsParams, max_norm: f64) -> f64 {
-    struct SquaredNorm<'a> {
-        grads: &'a GradientsParams,
-        sum: f64,
-    }
-    impl ModuleVisitor for SquaredNorm<'_> {
-        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            if let Some(g) = self.grads.get::<D>(param.id) {
-                self.sum += f64::from(g.square().sum().into_scalar::<f32>());
-            }
+            loss += f64::from(unclipped);
+            d_value[i] = (v - ret) * scale;
         }
     }
-    struct Scale<'a> {
-        grads: &'a mut GradientsParams,
-        factor: f32,
-    }
-    impl ModuleVisitor for Scale<'_> {
-        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-            if let Some(g) = self.grads.remove::<D>(param.id) {
-                self.grads.register(param.id, g.mul_scalar(self.factor));
-            }
-        }
-    }
-    let mut norm = SquaredNorm { grads, sum: 0.0 };
-    module.visit(&mut norm);
-    let total = norm.sum.sqrt();
-    let factor = max_norm / (total + 1e-6);
-    if factor < 1.0 {
-        module.visit(&mut Scale { grads, factor: factor as f32 });
-    }
-    total
-}
-
-/// A `[rows, cols]` tensor from row-major data.
-pub(crate) fn tensor2(data: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
-    Tensor::from_data(TensorData::new(data, [rows, cols]), device)
-}
-
-fn tensor1(data: Vec<f32>, device: &Device) -> Tensor<1> {
-    let n = data.len();
-    Tensor::from_data(TensorData::new(data, [n]), device)
-}
-
-/// A tensor's values as `f32`s.
-pub(crate) fn to_vec<const D: usize>(t: Tensor<D>) -> Result<Vec<f32>> {
-    t.into_data().try_into_vec::<f32>().map_err(|e| LearnError::Invalid(format!("tensor data: {e:?}")))
+    critic.backward(&mb.critic_obs, &d_value);
+    0.5 * loss / rows.max(1) as f64
 }
 
 #[cfg(test)]
 mod tests {
+    use burn::module::Module;
+    use burn::optim::GradientsParams;
+    use burn::prelude::*;
+    use rand::Rng;
+
     use super::*;
+    use crate::fused::reference::{burn_adam, burn_grads, burn_loss, burn_step, synthetic_minibatch};
+    use crate::networks::{Agent, tensor2, to_vec};
 
     /// A learner with a tiny network and a hand-made batch: one observation (all zeros), actions drawn
     /// around the current mean, advantage = sign of the noise of action 0, returns = 1.
@@ -454,10 +447,8 @@ mod tests {
         };
         let actor = ActorConfig::new(3, 2).with_hidden_size(16).with_hidden_layers(1);
         let critic = CriticConfig::new(4).with_hidden_size(16).with_hidden_layers(1);
-        let mut ppo = Ppo::new(cfg, &actor, &critic, 5, &Device::flex()).expect("ppo");
-        let infer = ppo.device.clone().without_autodiff();
-        let policy = ppo.agent.valid();
-        let mean = to_vec(policy.actor.forward(tensor2(vec![0.0; 3], 1, 3, &infer))).expect("mean");
+        let mut ppo = Ppo::new(cfg, &actor, &critic, 5).expect("ppo");
+        let mean = ppo.agent.actor.mean(&[0.0; 3], 1).to_vec();
         let n = ppo.buffer.len();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for i in 0..n {
@@ -479,39 +470,16 @@ mod tests {
     #[test]
     fn update_moves_the_mean_towards_advantageous_actions_and_the_value_towards_returns() {
         let (mut ppo, before) = tiny(true);
-        let v_before =
-            to_vec(ppo.agent.valid().critic.forward(tensor2(vec![0.0; 4], 1, 4, &Device::flex()))).expect("v");
+        let v_before = ppo.agent.critic.value(&[0.0; 4], 1)[0];
         // Adam moves each parameter by about `lr` per step: 8 steps of 1e-2 move the output bias ≈ 0.08.
         let (stats, cancelled) = ppo.update(1e-2, &AtomicBool::new(false)).expect("update");
         assert!(!cancelled);
         assert_eq!(stats.minibatches, 8);
-        let after =
-            to_vec(ppo.agent.valid().actor.forward(tensor2(vec![0.0; 3], 1, 3, &Device::flex()))).expect("mean");
-        let v_after =
-            to_vec(ppo.agent.valid().critic.forward(tensor2(vec![0.0; 4], 1, 4, &Device::flex()))).expect("v");
+        let after = ppo.agent.actor.mean(&[0.0; 3], 1).to_vec();
+        let v_after = ppo.agent.critic.value(&[0.0; 4], 1)[0];
         assert!(after[0] > before[0] + 0.04, "mean 0 should rise: {before:?} → {after:?}");
-        assert!(v_after[0] > v_before[0] + 0.04, "value should approach 1: {v_before:?} → {v_after:?}");
+        assert!(v_after > v_before + 0.04, "value should approach 1: {v_before} → {v_after}");
         assert!(stats.policy_loss < 0.0, "the surrogate improves over the epochs: {stats:?}");
-    }
-
-    #[test]
-    fn the_inference_snapshot_follows_the_trained_weights() {
-        let (mut ppo, _) = tiny(true);
-        ppo.update(1e-2, &AtomicBool::new(false)).expect("update");
-        let x = vec![0.3, -1.0, 2.0, 0.5, 0.0, -0.2];
-        let plain = ppo.device.clone().without_autodiff();
-        let snapshot = to_vec(ppo.agent.valid().actor.forward(tensor2(x.clone(), 2, 3, &plain))).expect("valid");
-        let trained = to_vec(ppo.agent.actor.forward(tensor2(x.clone(), 2, 3, &ppo.device))).expect("autodiff");
-        let fresh = to_vec(
-            ActorConfig::new(3, 2)
-                .with_hidden_size(16)
-                .with_hidden_layers(1)
-                .init(&plain)
-                .forward(tensor2(x, 2, 3, &plain)),
-        )
-        .expect("fresh");
-        assert_eq!(snapshot, trained);
-        assert_ne!(snapshot, fresh);
     }
 
     /// A toy problem through the full loop (rollout, GAE, update): one-step episodes with reward
@@ -570,7 +538,7 @@ mod tests {
         let cfg = PpoConfig { num_envs: 16, num_steps: 16, learning_rate: 3e-3, ..PpoConfig::default() };
         let actor = ActorConfig::new(3, 2).with_hidden_size(32).with_hidden_layers(2);
         let critic = CriticConfig::new(3).with_hidden_size(32).with_hidden_layers(2);
-        let mut ppo = Ppo::new(cfg, &actor, &critic, 1, &Device::flex()).expect("ppo");
+        let mut ppo = Ppo::new(cfg, &actor, &critic, 1).expect("ppo");
         let mut env = Toy { n: 16, obs: vec![0.5; 48] };
         let cancel = AtomicBool::new(false);
         let mut rewards = Vec::new();
@@ -591,20 +559,116 @@ mod tests {
         assert_eq!(stats.minibatches, 0);
     }
 
+    /// `‖got − want‖ / ‖want‖` (Euclidean norms over the tensor).
+    fn rel_diff(got: &[f32], want: &[f32]) -> f64 {
+        assert_eq!(got.len(), want.len());
+        let diff: f64 = got.iter().zip(want).map(|(&g, &w)| (f64::from(g) - f64::from(w)).powi(2)).sum();
+        let norm: f64 = want.iter().map(|&w| f64::from(w).powi(2)).sum();
+        (diff / norm.max(1e-300)).sqrt()
+    }
+
+    /// The fused gradients and one clipped Adam step equal burn's autodiff and optimizer on the same
+    /// minibatch: BRUCE's observation and action sizes, the default 8 × 256 networks, 512 rows, σ = 1.
+    /// Differences are Euclidean over each tensor (‖a − b‖/‖b‖): ~2e-6 for the critic, ~5e-6 for the actor.
+    /// They come from the forward passes (other GEMM summation orders, another `expm1`) and grow as σ
+    /// shrinks: `z = (u − μ)/σ` cancels, so rounding in μ is amplified by 1/σ (at σ = e⁻¹ the actor's are
+    /// ~1.2e-5 while the critic's stay at ~2e-6).
     #[test]
-    fn global_gradient_clipping_bounds_the_norm() {
+    fn fused_gradients_and_adam_step_match_burn_autodiff() {
+        let actor_cfg = ActorConfig::new(112, 16).with_output_gain(1.0).with_init_seed(4);
+        let critic_cfg = CriticConfig::new(140).with_init_seed(5);
+        let mut fused = FusedAgent::new(&actor_cfg, &critic_cfg).expect("agent");
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let mb = synthetic_minibatch(&mut fused, 512, &mut rng);
         let device = Device::flex().autodiff();
-        let agent = Agent::new(
-            &ActorConfig::new(3, 2).with_hidden_size(8).with_hidden_layers(1),
-            &CriticConfig::new(3).with_hidden_size(8).with_hidden_layers(1),
-            &device,
-        );
-        let x = tensor2(vec![10.0; 6], 2, 3, &device);
-        let loss = agent.critic.forward(x).sum().mul_scalar(100.0);
-        let mut grads = GradientsParams::from_grads(loss.backward(), &agent);
-        let before = clip_grad_norm(&agent, &mut grads, 0.5);
-        assert!(before > 0.5);
-        let after = clip_grad_norm(&agent, &mut grads, 1e9);
-        assert!((after - 0.5).abs() < 1e-3, "{before} → {after}");
+        let mut cfg = PpoConfig { ent_coef: 0.01, ..PpoConfig::default() };
+
+        // Gradients: burn's autodiff of the same loss on the same weights.
+        let agent: Agent = fused.to_burn_on(&device);
+        let loss = burn_loss(&agent, &mb, &cfg, &device);
+        let want = burn_grads(&agent, &GradientsParams::from_grads(loss.backward(), &agent));
+        let FusedAgent { actor, critic, .. } = &mut fused;
+        let stats = policy_loss(actor, &mb, &cfg);
+        value_loss(critic, &mb, &cfg);
+        assert!(stats.clipfrac > 0.05 && stats.clipfrac < 0.95, "both sides of the clip: {}", stats.clipfrac);
+        // The fused gradients in burn's tensor order: each MLP layer's weight and bias, then log σ.
+        let split = |shape: &crate::fused::MlpShape, flat: &[f32], out: &mut Vec<Vec<f32>>| {
+            let mut at = 0;
+            for l in 0..shape.layers() {
+                let (i, o) = shape.layer_dims(l);
+                out.push(flat[at..at + i * o].to_vec());
+                out.push(flat[at + i * o..at + i * o + o].to_vec());
+                at += i * o + o;
+            }
+        };
+        let mut got = Vec::new();
+        split(&fused.actor.shape, &fused.actor.mlp.grad, &mut got);
+        got.push(fused.actor.log_std.grad.clone());
+        split(&fused.critic.shape, &fused.critic.mlp.grad, &mut got);
+        assert_eq!(got.len(), want.len());
+        for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+            let d = rel_diff(g, w);
+            assert!(d < 1e-5, "tensor {k}: gradient differs by {d:e} relative");
+        }
+        let norm = want.iter().flatten().map(|&v| f64::from(v) * f64::from(v)).sum::<f64>().sqrt();
+
+        // One step with the clip binding: burn's learner step against the fused one.
+        cfg.max_grad_norm = norm / 3.0;
+        let lr = 3e-4;
+        let mut optim = burn_adam();
+        let (stepped, burn_norm) = burn_step(fused.to_burn_on(&device), &mut optim, &mb, &cfg, lr, &device);
+        let fused_stats = learner_step(&mut fused, &mb, &cfg, lr);
+        assert!((fused_stats.grad_norm - burn_norm).abs() < 1e-5 * burn_norm, "{} vs {burn_norm}", fused_stats.grad_norm);
+        let d = rel_diff(&fused.weights(), &FusedAgent::from_burn(&stepped.valid()).expect("agent").weights());
+        assert!(d < 1e-5, "weights after one step differ by {d:e} relative");
+
+        // Adam state across the two formats: ours written as burn's optimizer record loads into burn, and
+        // burn's loads into ours; the next step agrees either way.
+        let dir = std::env::temp_dir().join(format!("ictrl-fused-adam-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let (ours, theirs) = (dir.join("ours.bpk"), dir.join("theirs.bpk"));
+        fused.save_optimizer(&ours).expect("save");
+        optim.save(&theirs).expect("burn save");
+        let mut from_burn = fused.clone();
+        from_burn.load_optimizer(&theirs).expect("our reader reads burn's record");
+        assert_eq!(from_burn.adam_time, 1);
+        assert!(rel_diff(&from_burn.critic.mlp.v, &fused.critic.mlp.v) < 1e-5);
+        let mut reloaded = burn_adam().load(&ours).expect("burn reads ours");
+        let (stepped2, _) = burn_step(fused.to_burn_on(&device), &mut reloaded, &mb, &cfg, lr, &device);
+        learner_step(&mut fused, &mb, &cfg, lr);
+        let d2 = rel_diff(&fused.weights(), &FusedAgent::from_burn(&stepped2.valid()).expect("agent").weights());
+        assert!(d2 < 1e-5, "second step from a reloaded state differs by {d2:e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn inference_equals_the_training_forward_and_burn() {
+        let actor_cfg = ActorConfig::new(96, 16).with_output_gain(1.0).with_init_seed(3);
+        let critic_cfg = CriticConfig::new(20).with_hidden_size(32).with_hidden_layers(2);
+        let mut fused = FusedAgent::new(&actor_cfg, &critic_cfg).expect("agent");
+        let burn_actor = fused.to_burn().actor;
+        let device = Device::flex();
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for rows in [1usize, 7, 32] {
+            let obs: Vec<f32> = (0..rows * 96).map(|_| rng.random_range(-3.0..3.0)).collect();
+            let want = to_vec(burn_actor.forward(tensor2(obs.clone(), rows, 96, &device))).expect("burn");
+            let infer = fused.actor.mean(&obs, rows).to_vec();
+            fused.actor.forward(&obs, rows);
+            assert_eq!(infer, fused.actor.ws.out, "inference and training forward are one computation");
+            let scale = want.iter().fold(0f32, |m, v| m.max(v.abs()));
+            assert!(scale > 0.1, "outputs of order 1, got {scale}");
+            assert!(rel_diff(&infer, &want) < 1e-5, "rows {rows}: {:e}", rel_diff(&infer, &want));
+        }
+    }
+
+    #[test]
+    fn burn_conversion_round_trips_weights_and_ids() {
+        let actor_cfg = ActorConfig::new(5, 3).with_hidden_size(8).with_hidden_layers(2);
+        let critic_cfg = CriticConfig::new(6).with_hidden_size(8).with_hidden_layers(2);
+        let fused = FusedAgent::new(&actor_cfg, &critic_cfg).expect("agent");
+        let burn = fused.to_burn();
+        let again = FusedAgent::from_burn(&burn).expect("agent");
+        assert_eq!(again.weights(), fused.weights());
+        assert_eq!(again.to_burn().actor.log_std.id, burn.actor.log_std.id);
     }
 }

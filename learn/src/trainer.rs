@@ -29,7 +29,6 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use burn::prelude::*;
 use ictrl_robots::{DataDir, Robot};
 use ictrl_sim::env::{EnvConfig, ObsLayout, RewardTerms, Track};
 use ictrl_sim::physics::RobotTemplate;
@@ -127,7 +126,6 @@ pub fn train(
     let dof = robot.dof();
     let (actor_dim, critic_dim) = (ObsLayout::actor(dof).size(), ObsLayout::critic(dof).size());
     let joints: Vec<String> = robot.model.joints.iter().map(|j| j.name.clone()).collect();
-    let device = Device::flex();
 
     // Fresh run or resume.
     let existing = checkpoint::read_latest(out_dir)?;
@@ -164,7 +162,6 @@ pub fn train(
             &ckpt,
             &run_config.actor_config(actor_dim, dof),
             &run_config.critic_config(critic_dim),
-            &device,
         )?;
         let mut aps = Aps::from_state(ckpt.state.aps.clone(), &motions)?;
         aps.set_rsi_fraction(run_config.aps.rsi_fraction)?;
@@ -183,7 +180,6 @@ pub fn train(
             &run_config.actor_config(actor_dim, dof),
             &run_config.critic_config(critic_dim),
             run_config.seed,
-            &device,
         )?;
         let aps = Aps::new(&motions, run_config.aps.clone(), derive_seed(run_config.seed, stream::APS, 0))?;
         let state = TrainState {

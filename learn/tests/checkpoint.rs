@@ -7,26 +7,11 @@ mod common;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use burn::module::{Module, ModuleVisitor, Param};
-use burn::prelude::*;
 use common::{quick_config, robot, standing, template, tmpdir};
 use ictrl_learn::checkpoint::{self, CHECKPOINT_FORMAT, TrainState};
 use ictrl_learn::rng::RngState;
 use ictrl_learn::{Aps, CheckpointPolicy, EvalOptions, LearnError, Ppo, TrainEnvs, evaluate_checkpoint, train};
 use ictrl_sim::env::{ObsLayout, Track};
-
-/// Every float parameter of a module, in visiting order.
-fn weights<M: Module>(m: &M) -> Vec<Vec<f32>> {
-    struct Collect(Vec<Vec<f32>>);
-    impl ModuleVisitor for Collect {
-        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
-            self.0.push(p.val().into_data().try_into_vec::<f32>().expect("f32"));
-        }
-    }
-    let mut c = Collect(Vec::new());
-    m.visit(&mut c);
-    c.0
-}
 
 fn motions(tracks: &[Arc<Track>]) -> Vec<(String, usize)> {
     tracks.iter().map(|t| (t.motion.clone(), t.len())).collect()
@@ -42,10 +27,9 @@ fn a_restored_learner_continues_bit_exactly() {
     let dof = bruce.dof();
     let actor = config.actor_config(ObsLayout::actor(dof).size(), dof);
     let critic = config.critic_config(ObsLayout::critic(dof).size());
-    let device = Device::flex();
     let cancel = AtomicBool::new(false);
 
-    let mut ppo = Ppo::new(config.ppo.clone(), &actor, &critic, config.seed, &device).expect("ppo");
+    let mut ppo = Ppo::new(config.ppo.clone(), &actor, &critic, config.seed).expect("ppo");
     let aps = Aps::new(&motions(&tracks), config.aps.clone(), 11).expect("aps");
     let mut envs =
         TrainEnvs::new(tpl.clone(), &config.env, tracks.clone(), aps, 8, config.seed, 0, None).expect("envs");
@@ -76,8 +60,10 @@ fn a_restored_learner_continues_bit_exactly() {
     assert_eq!(loaded.dir, dir);
     assert_eq!(loaded.config, config);
     assert_eq!(loaded.state, state, "normalisers, APS and random streams read back bit-exactly");
-    let mut restored = checkpoint::restore_ppo(&loaded, &actor, &critic, &device).expect("restore");
-    assert_eq!(weights(&restored.agent), weights(&ppo.agent), "weights read back bit-exactly");
+    let mut restored = checkpoint::restore_ppo(&loaded, &actor, &critic).expect("restore");
+    assert_eq!(restored.agent.weights(), ppo.agent.weights(), "weights read back bit-exactly");
+    assert_eq!(restored.agent.adam_time, ppo.agent.adam_time, "Adam's step count read back");
+    assert_eq!(restored.agent.critic.mlp.v, ppo.agent.critic.mlp.v, "Adam's moments read back bit-exactly");
     assert_eq!(restored.actor_norm, ppo.actor_norm);
     assert_eq!(restored.critic_norm, ppo.critic_norm);
     assert_eq!(restored.reward_scaler, ppo.reward_scaler);
@@ -104,7 +90,7 @@ fn a_restored_learner_continues_bit_exactly() {
     let b = restored.iterate(&mut envs_b, 3e-4, &cancel).expect("iterate").expect("b");
     assert_eq!(a.update, b.update);
     assert_eq!(a.reward_mean.to_bits(), b.reward_mean.to_bits());
-    assert_eq!(weights(&restored.agent), weights(&ppo.agent));
+    assert_eq!(restored.agent.weights(), ppo.agent.weights());
     assert_eq!(envs_a.aps().state(), envs_b.aps().state());
 
     // The inference export holds the same actor and normaliser.
@@ -209,7 +195,7 @@ fn an_exported_checkpoint_plays_like_its_run_and_never_overwrites() {
     assert!(matches!(err, LearnError::MissingCheckpoint { .. }), "{err}");
 }
 
-/// Batch-1 calls (plain matrix-vector products) and batched calls (burn) of the shipped policy agree.
+/// Batch-1 calls (matrix-vector products) and batched calls (matrix products) of the shipped policy agree.
 #[test]
 fn the_shipped_policy_acts_the_same_one_at_a_time_and_in_batches() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../checkpoints/bruce-walk");

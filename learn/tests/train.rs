@@ -245,3 +245,40 @@ fn bad_options_give_clear_errors() {
     assert!(err.to_string().contains("other"), "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Two runs with the same seed on one machine are identical: every logged number but the timings, and the
+/// policy's weights to the bit (the actor and critic train on two threads, each deterministic).
+#[test]
+fn the_same_seed_gives_an_identical_run() {
+    let bruce = robot("bruce");
+    let run = |name: &str| {
+        let out = tmpdir(name);
+        let mut config = quick_config("bruce", 3);
+        config.env.randomization = ictrl_sim::env::Randomization::default();
+        train(config, vec![standing(&bruce, 30, "stand")], &out, false, no_cancel(), |_| {}).expect("train");
+        let metrics: Vec<Vec<(String, u64)>> = read_metrics(&out)
+            .expect("metrics")
+            .into_iter()
+            .map(|l| {
+                l.metrics
+                    .into_iter()
+                    .filter(|(k, _)| !k.starts_with("perf/") && k != "charts/SPS")
+                    .map(|(k, v)| (k, v.to_bits()))
+                    .collect()
+            })
+            .collect();
+        // The weights, through the policy's actions on fixed observations (the record files also hold
+        // parameter ids, which are random).
+        let mut policy = CheckpointPolicy::load(&out).expect("policy");
+        let obs: Vec<f32> = (0..policy.obs_dim() * 4).map(|i| (i as f32 * 0.37).sin()).collect();
+        let actions: Vec<u32> = policy.act_batch(&obs).expect("batch").iter().map(|a| a.to_bits()).collect();
+        let one: Vec<u32> = policy.act(&obs[..policy.obs_dim()]).iter().map(|a| a.to_bits()).collect();
+        let _ = std::fs::remove_dir_all(&out);
+        (metrics, [actions, one].concat())
+    };
+    let (a, b) = (run("same-seed-a"), run("same-seed-b"));
+    assert_eq!(a.0.len(), 3);
+    assert!(a.0[2].iter().any(|(k, _)| k == "losses/policy_loss"), "the update ran");
+    assert!(a.0 == b.0, "every metric identical to the bit");
+    assert!(a.1 == b.1, "identical weights");
+}

@@ -202,6 +202,12 @@ pub struct TrainArgs {
     /// Parallel environments (default from the PPO config).
     #[arg(long)]
     pub envs: Option<usize>,
+    /// PPO epochs over each batch (default 4; a new run's setting, kept on --resume).
+    #[arg(long)]
+    pub update_epochs: Option<usize>,
+    /// Minibatches per epoch (default 4; a new run's setting, kept on --resume).
+    #[arg(long)]
+    pub num_minibatches: Option<usize>,
 }
 
 #[derive(Debug, Args)]
@@ -314,6 +320,29 @@ pub enum BenchCommand {
     },
     /// Load check of the server: N WebSocket rollout viewers at 60 Hz while a training job runs.
     Viewers(ViewersArgs),
+    /// Training throughput of the default PPO recipe: K iterations from scratch with every epoch run (no KL
+    /// early stop), against the same environments stepped by the same policy without learning.
+    Train {
+        #[arg(long)]
+        robot: String,
+        /// Motions to train on, comma-separated (default: the first straight walk).
+        #[arg(long, default_value = "cmu_07_01")]
+        motions: String,
+        /// Parallel environments (default: the recipe's 32).
+        #[arg(long)]
+        envs: Option<usize>,
+        /// PPO iterations (the first two are not counted).
+        #[arg(long, default_value_t = 12)]
+        iterations: usize,
+        /// Epochs over each batch (default: the recipe's 4).
+        #[arg(long)]
+        update_epochs: Option<usize>,
+        /// Minibatches per epoch (default: the recipe's 4).
+        #[arg(long)]
+        num_minibatches: Option<usize>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Physics steps per second of standing robots, stepped in parallel on all cores.
     Sim {
         #[arg(long)]

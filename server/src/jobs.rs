@@ -95,6 +95,10 @@ pub struct TrainSpec {
     pub envs: Option<usize>,
     /// Steps per environment per iteration (default from the PPO config, 64).
     pub num_steps: Option<usize>,
+    /// PPO epochs over each batch (default 4; a resumed run keeps its own).
+    pub update_epochs: Option<usize>,
+    /// Minibatches per epoch (default 4; a resumed run keeps its own).
+    pub num_minibatches: Option<usize>,
     /// Checkpoint every this many iterations (default 10).
     pub checkpoint_every: Option<u64>,
     /// Fraction of episodes started at a random frame instead of the APS clip start (default 0; a resumed
@@ -459,6 +463,11 @@ fn train_config(state: &AppState, t: &TrainSpec, motions: &[String]) -> ApiResul
     {
         return Err(AppError::bad(format!("num_steps must be between 1 and 4096, got {n}")));
     }
+    if let Some(n) = t.update_epochs
+        && (n == 0 || n > 64)
+    {
+        return Err(AppError::bad(format!("update_epochs must be between 1 and 64, got {n}")));
+    }
     let saved = match (t.resume, &t.name) {
         (true, Some(name)) => ictrl_learn::checkpoint::load(&state.inner.config.checkpoints_dir.join(name)).ok(),
         _ => None,
@@ -473,6 +482,8 @@ fn train_config(state: &AppState, t: &TrainSpec, motions: &[String]) -> ApiResul
         domain_randomization: t.dr,
         num_envs: t.envs,
         num_steps: t.num_steps,
+        update_epochs: t.update_epochs,
+        num_minibatches: t.num_minibatches,
         rsi_fraction: t.rsi,
         desired_kl: t.desired_kl,
         ref_noise_deg: t.ref_noise_deg,

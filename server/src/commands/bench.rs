@@ -69,6 +69,63 @@ pub fn env(
     Ok(())
 }
 
+/// `ictrl bench train`: PPO iterations end to end against the environments alone. `recipe` is
+/// `[envs, update_epochs, num_minibatches]`, each defaulting to the training default.
+pub fn train(
+    data: &DataDir,
+    robot: &str,
+    motions: &str,
+    recipe: [Option<usize>; 3],
+    iterations: usize,
+    json: bool,
+) -> Result<()> {
+    warn_if_debug();
+    let robot = ictrl_robots::Robot::load(data, robot)?;
+    let ids: Vec<String> = motions.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
+    if ids.is_empty() {
+        bail!("--motions names no motion");
+    }
+    let tracks = super::train::tracks(data, &robot, &ids)?;
+    let mut config = ictrl_learn::TrainConfig::new(robot.name());
+    let [envs, epochs, minibatches] = recipe;
+    for (flag, v) in [("envs", envs), ("update-epochs", epochs), ("num-minibatches", minibatches)] {
+        if v == Some(0) {
+            bail!("--{flag} must be at least 1");
+        }
+    }
+    config.ppo.num_envs = envs.unwrap_or(config.ppo.num_envs);
+    config.ppo.update_epochs = epochs.unwrap_or(config.ppo.update_epochs);
+    config.ppo.num_minibatches = minibatches.unwrap_or(config.ppo.num_minibatches);
+    config.data_dir = Some(data.root().to_path_buf());
+    config.env.solver = Some(robot.config.solver());
+    let template = Arc::new(RobotTemplate::new(Arc::new(robot))?);
+    let r = ictrl_learn::bench_train(template, tracks, &config, iterations)?;
+    if json {
+        return super::print_json(&r);
+    }
+    println!(
+        "{} on {}: {} envs × {} steps, {} epochs × {} minibatches of {}, {} threads, {} iterations",
+        r.robot,
+        r.motions.join(","),
+        r.envs,
+        r.steps_per_env,
+        r.epochs,
+        r.minibatches,
+        r.minibatch_size,
+        r.threads,
+        r.iterations
+    );
+    println!(
+        "end to end {:.0} env-steps/s, environments alone {:.0} env-steps/s: ratio {:.2}",
+        r.env_steps_per_s, r.env_only_steps_per_s, r.ratio
+    );
+    println!(
+        "learner {:.1} ms per minibatch; an iteration: env {:.3} s, inference {:.3} s, learner {:.3} s",
+        r.learner_ms_per_minibatch, r.env_s, r.inference_s, r.learner_s
+    );
+    Ok(())
+}
+
 /// `ictrl bench policy`: batch-1 latency and batched throughput of a checkpoint's policy.
 pub fn policy(checkpoint: &std::path::Path, json: bool) -> Result<()> {
     warn_if_debug();

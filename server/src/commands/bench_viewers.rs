@@ -123,6 +123,8 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
             seed: 1,
             envs: None,
             num_steps: None,
+            update_epochs: None,
+            num_minibatches: None,
             checkpoint_every: Some(1_000_000),
             rsi: None,
             desired_kl: None,

@@ -41,6 +41,15 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Some(Command::Bench(BenchCommand::Policy { checkpoint, json })) => bench::policy(&checkpoint, json),
         Some(Command::Bench(BenchCommand::Viewers(args))) => bench_viewers::run(data()?, &args),
+        Some(Command::Bench(BenchCommand::Train {
+            robot,
+            motions,
+            envs,
+            iterations,
+            update_epochs,
+            num_minibatches,
+            json,
+        })) => bench::train(&data()?, &robot, &motions, [envs, update_epochs, num_minibatches], iterations, json),
         Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, solver, json })) => {
             bench::sim(&data()?, &robot, envs, seconds, &solver, json)
         }

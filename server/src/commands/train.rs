@@ -71,6 +71,8 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
         domain_randomization: !args.no_dr,
         num_envs: args.envs,
         num_steps: None,
+        update_epochs: args.update_epochs,
+        num_minibatches: args.num_minibatches,
         rsi_fraction: args.rsi,
         desired_kl: args.desired_kl,
         ref_noise_deg: args.ref_noise_deg,
