@@ -100,8 +100,8 @@ pub struct TrainBench {
     pub threads: usize,
     /// Median over iterations after the first two of `env steps / (rollout + update)`.
     pub env_steps_per_s: f64,
-    /// The same environments stepped by the same policy's inference, without learning (median over as
-    /// many rollouts, after the training iterations).
+    /// The same environments stepped by the same policy's inference, without learning (median over one
+    /// such rollout after each counted training iteration).
     pub env_only_steps_per_s: f64,
     /// `env_steps_per_s / env_only_steps_per_s`.
     pub ratio: f64,
@@ -115,7 +115,7 @@ pub struct TrainBench {
 }
 
 /// Runs `iterations` PPO iterations of `config` from scratch on `tracks` with every epoch run (no KL early
-/// stop, so the learner's steady-state cost is measured), then as many rollouts without learning, and
+/// stop, so the learner's steady-state cost is measured), each followed by a rollout without learning, and
 /// reports both rates and where an iteration's time goes. Nothing is written to disk.
 pub fn bench_train(
     template: Arc<RobotTemplate>,
@@ -143,8 +143,12 @@ pub fn bench_train(
     let cancel = AtomicBool::new(false);
     let lr = config.ppo.learning_rate;
     let (mut rate, mut per_mb, mut env_s, mut inf_s, mut learn_s) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    // Training iterations and rollouts without learning alternate, so both see the policy and the episodes
+    // at the same stage (how often robots fall, and so reset, changes the environments' cost).
+    let mut env_only = Vec::new();
     for i in 0..iterations {
         let s = ppo.iterate(&mut envs, lr, &cancel)?.ok_or(LearnError::Cancelled)?;
+        let r = ppo.collect(&mut envs, &cancel)?.ok_or(LearnError::Cancelled)?;
         if i < 2 {
             continue;
         }
@@ -153,11 +157,7 @@ pub fn bench_train(
         env_s.push(s.env_s);
         inf_s.push(s.inference_s);
         learn_s.push(s.learner_s);
-    }
-    let mut env_only = Vec::new();
-    for _ in 2..iterations {
-        let s = ppo.collect(&mut envs, &cancel)?.ok_or(LearnError::Cancelled)?;
-        env_only.push(s.env_steps as f64 / s.rollout_s.max(1e-9));
+        env_only.push(r.env_steps as f64 / r.rollout_s.max(1e-9));
     }
     let env_steps_per_s = percentile(&mut rate, 0.5);
     let env_only_steps_per_s = percentile(&mut env_only, 0.5);

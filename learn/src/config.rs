@@ -3,12 +3,14 @@
 //!
 //! Defaults and why (2-core CPU; measured in release on BRUCE with the default 8 × 256 networks):
 //! - `num_envs = 32`, `num_steps = 64`: a 2,048-step batch per iteration, collected on both cores by
-//!   [`ictrl_sim::env::VecEnv`] (≈ 1.2 s of physics) with one batched actor and critic forward per step for
-//!   all 32 envs (≈ 0.2 s per rollout).
-//! - `update_epochs = 4`, `num_minibatches = 4` (512 samples, ≈ 130 ms per actor+critic step): at most 16
-//!   gradient steps, ≈ 2 s. With `target_kl` the update usually stops after 1–2 epochs (0.5–1 s), so the
-//!   learner stays below the rollout time and the run makes ≈ 900 env-steps/s end to end. CleanRL's
-//!   10 × 32 suits a 64 × 64 network on a GPU-free 1-env MuJoCo batch, not 8 × 256 on a CPU.
+//!   [`ictrl_sim::env::VecEnv`] (≈ 1.0 s of BRUCE physics on a 2-core Xeon) with one batched actor and
+//!   critic forward per step for all 32 envs (≈ 0.09 s per rollout).
+//! - `update_epochs = 4`, `num_minibatches = 4` (512 samples, ≈ 35 ms per actor+critic step through
+//!   [`crate::fused`]): at most 16 gradient steps, ≈ 0.56 s. With `target_kl` the update stopped after its
+//!   first epoch in 444 of 447 iterations of a 30-minute BRUCE run, where the learner was 11 % of an
+//!   iteration; a 1-epoch run made the same number of iterations and learned no better (README, "Training
+//!   throughput"). CleanRL's 10 × 32 suits a 64 × 64 network on a GPU-free 1-env MuJoCo batch, not 8 × 256
+//!   on a CPU.
 //! - `learning_rate = 3e-4`, `gamma = 0.99`, `gae_lambda = 0.95`, `clip_coef = 0.2`, `vf_coef = 0.5`,
 //!   `max_grad_norm = 0.5`, `ent_coef = 0`, `norm_adv`, `clip_vloss`: CleanRL `ppo_continuous_action.py`.
 //!   (1e-4 ran all epochs with KL ≈ 0.025 and learned no faster over 60k steps.)
