@@ -134,8 +134,8 @@ pub fn bench_train(
     let motions: Vec<(String, usize)> = tracks.iter().map(|t| (t.motion.clone(), t.len())).collect();
     let mut ppo = Ppo::new(
         config.ppo.clone(),
-        &config.actor_config(ObsLayout::actor(dof).size(), dof),
-        &config.critic_config(ObsLayout::critic(dof).size()),
+        &config.actor_config(ObsLayout::actor(config.env.observation, dof).size(), dof),
+        &config.critic_config(ObsLayout::critic(config.env.observation, dof).size()),
         config.seed,
     )?;
     let aps = Aps::new(&motions, config.aps.clone(), derive_seed(config.seed, stream::APS, 0))?;

@@ -27,7 +27,7 @@ use burn::module::Module;
 use burn::prelude::*;
 use burn::store::ModuleRecord;
 use ictrl_robots::SolverSettings;
-use ictrl_sim::env::Delta;
+use ictrl_sim::env::{Delta, ObsVersion};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -106,6 +106,9 @@ pub struct PolicyConfig {
     /// (those run in the robot's current settings).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverSettings>,
+    /// The observation layout the actor reads; policies written before it was recorded read `v1`.
+    #[serde(default = "ObsVersion::legacy")]
+    pub observation: ObsVersion,
 }
 
 /// Writes a complete checkpoint of iteration `state.iteration` into `run_dir` and makes it the latest.
@@ -142,6 +145,7 @@ pub fn save(
         iteration: state.iteration,
         global_step: state.global_step,
         solver: config.env.solver,
+        observation: config.env.observation,
     };
     write_json(&policy_dir.join(CONFIG_FILE), &policy)?;
     save_record(agent.actor.into_record(), &policy_dir.join(ACTOR_FILE))?;

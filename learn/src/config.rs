@@ -374,9 +374,13 @@ pub struct TrainChoices {
     pub rsi_fraction: Option<f64>,
     /// Target KL of the adaptive learning rate; `None` keeps the resumed run's (constant for a new run).
     pub desired_kl: Option<f64>,
-    /// σ (degrees) of Gaussian noise on `q_ref` during training, the noise of the robustness evaluation
-    /// (SPEC §9) as a training option (ours); `None` keeps the resumed run's (0 for a new run).
+    /// Training with reference noise (ours): every episode draws σ uniformly from `[0, ref_noise_deg]`
+    /// (degrees) for the Gaussian noise on `q_ref`, the noise of the robustness evaluation; `None` keeps the
+    /// resumed run's (0 for a new run).
     pub ref_noise_deg: Option<f64>,
+    /// End a training episode when the root strays more than the success radius from the reference (a new
+    /// run's; a resumed run keeps its own). `None`: off.
+    pub end_on_root_deviation: Option<bool>,
     pub checkpoint_every: Option<u64>,
     pub keep_checkpoints: Option<usize>,
     pub data_dir: Option<PathBuf>,
@@ -413,7 +417,8 @@ impl TrainChoices {
         }
         config.aps.rsi_fraction = self.rsi_fraction.or(resumed.map(|c| c.aps.rsi_fraction)).unwrap_or(0.0);
         config.ppo.desired_kl = self.desired_kl.or(resumed.and_then(|c| c.ppo.desired_kl));
-        config.env.eval_noise_deg = self.ref_noise_deg.or(resumed.map(|c| c.env.eval_noise_deg)).unwrap_or(0.0);
+        config.env.ref_noise_max_deg = self.ref_noise_deg.or(resumed.map(|c| c.env.ref_noise_max_deg)).unwrap_or(0.0);
+        config.env.termination.end_on_root_deviation = self.end_on_root_deviation.unwrap_or(false);
         if let Some(k) = self.checkpoint_every {
             config.checkpoint_every = k;
         }
@@ -445,6 +450,7 @@ mod tests {
             rsi_fraction: None,
             desired_kl: None,
             ref_noise_deg: None,
+            end_on_root_deviation: None,
             checkpoint_every: None,
             keep_checkpoints: None,
             data_dir: None,
@@ -454,15 +460,15 @@ mod tests {
     #[test]
     fn choices_not_given_keep_the_resumed_run_s_and_bad_ones_are_refused() {
         let fresh = choices().config(None).expect("fresh");
-        assert_eq!((fresh.aps.rsi_fraction, fresh.ppo.desired_kl, fresh.env.eval_noise_deg), (0.0, None, 0.0));
+        assert_eq!((fresh.aps.rsi_fraction, fresh.ppo.desired_kl, fresh.env.ref_noise_max_deg), (0.0, None, 0.0));
         let noisy = TrainChoices { ref_noise_deg: Some(5.0), rsi_fraction: Some(0.5), desired_kl: Some(0.01), ..choices() }
             .config(None)
             .expect("noisy");
-        assert_eq!((noisy.aps.rsi_fraction, noisy.ppo.desired_kl, noisy.env.eval_noise_deg), (0.5, Some(0.01), 5.0));
+        assert_eq!((noisy.aps.rsi_fraction, noisy.ppo.desired_kl, noisy.env.ref_noise_max_deg), (0.5, Some(0.01), 5.0));
         let resumed = choices().config(Some(&noisy)).expect("resumed");
-        assert_eq!((resumed.aps.rsi_fraction, resumed.ppo.desired_kl, resumed.env.eval_noise_deg), (0.5, Some(0.01), 5.0));
+        assert_eq!((resumed.aps.rsi_fraction, resumed.ppo.desired_kl, resumed.env.ref_noise_max_deg), (0.5, Some(0.01), 5.0));
         let changed = TrainChoices { ref_noise_deg: Some(0.0), ..choices() }.config(Some(&noisy)).expect("changed");
-        assert_eq!(changed.env.eval_noise_deg, 0.0);
+        assert_eq!(changed.env.ref_noise_max_deg, 0.0);
         for bad in [f64::NAN, -1.0, 91.0] {
             let err = TrainChoices { ref_noise_deg: Some(bad), ..choices() }.config(None).expect_err("bad noise");
             assert!(err.to_string().contains("noise"), "{err}");

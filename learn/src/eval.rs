@@ -26,6 +26,7 @@ use crate::rng::{derive_seed, stream};
 pub struct EvalOptions {
     /// Environment settings (default [`EnvConfig::evaluation`]: no randomization, paper δ). Its
     /// `eval_noise_deg` is replaced by each entry of `noise_deg`.
+    /// A checkpoint's report shows the physics and observation it ran with ([`EnvConfig::for_policy`]).
     pub env: EnvConfig,
     /// Episodes per motion and noise level (default 1; more only matter with noise > 0).
     pub episodes: usize,
@@ -121,6 +122,8 @@ pub fn evaluate_with<P: Policy + Clone + Sync>(
 ) -> Result<EvalReport> {
     options.validate()?;
     check_tracks(template.robot.name(), tracks)?;
+    // The settings each episode really runs with (the policy's physics and observation), as reported.
+    let options = &EvalOptions { env: options.env.clone().for_policy(policy), ..options.clone() };
     let (levels, motions, episodes) = (options.noise_deg.len(), tracks.len(), options.episodes);
     let jobs: Vec<(usize, usize, usize)> =
         (0..levels).flat_map(|l| (0..motions).flat_map(move |m| (0..episodes).map(move |e| (l, m, e)))).collect();

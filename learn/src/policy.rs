@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use burn::module::Module;
 use burn::prelude::*;
 use ictrl_robots::SolverSettings;
-use ictrl_sim::env::{Delta, ObsLayout, Policy};
+use ictrl_sim::env::{Delta, ObsLayout, ObsVersion, Policy};
 
 use crate::checkpoint::{
     self, ACTOR_FILE, CHECKPOINT_FORMAT, CONFIG_FILE, LATEST_FILE, NORMALIZER_FILE, POLICY_DIR, PolicyConfig,
@@ -107,7 +107,7 @@ impl CheckpointPolicy {
         if self.config.robot != robot {
             return Err(mismatch(format!("the policy was trained for {}, not {robot}", self.config.robot)));
         }
-        let obs = ObsLayout::actor(dof).size();
+        let obs = ObsLayout::actor(self.config.observation, dof).size();
         if self.dof() != dof || self.obs_dim() != obs {
             return Err(mismatch(format!(
                 "the policy expects {} joints and {}-value observations, {robot} has {dof} and {obs}",
@@ -152,6 +152,10 @@ impl Policy for CheckpointPolicy {
 
     fn delta(&self) -> Option<Delta> {
         Some(self.config.delta)
+    }
+
+    fn observation(&self) -> Option<ObsVersion> {
+        Some(self.config.observation)
     }
 }
 

@@ -10,7 +10,7 @@
 //!   iteration.
 //! - `resume`: continue the run in `out_dir` from its latest checkpoint (step counter, APS, normalisers,
 //!   optimizer, random streams). The saved config is used, except `budget`, `checkpoint_every`,
-//!   `keep_checkpoints`, `data_dir`, `aps.rsi_fraction`, `ppo.desired_kl` and `env.eval_noise_deg`, which come
+//!   `keep_checkpoints`, `data_dir`, `aps.rsi_fraction`, `ppo.desired_kl` and `env.ref_noise_max_deg`, which come
 //!   from `config` (so a resumed run can add random-start episodes, an adaptive learning rate or reference
 //!   noise); robot and motions must match.
 //!   Without `resume`, `out_dir` must not hold a run yet.
@@ -101,6 +101,12 @@ pub struct TrainSummary {
     pub last: Option<IterationLog>,
 }
 
+/// Actor and critic observation sizes of a run's robot with `dof` joints.
+fn obs_dims(config: &TrainConfig, dof: usize) -> (usize, usize) {
+    let v = config.env.observation;
+    (ObsLayout::actor(v, dof).size(), ObsLayout::critic(v, dof).size())
+}
+
 /// Trains a policy; see the module docs for the arguments.
 pub fn train(
     config: TrainConfig,
@@ -124,7 +130,6 @@ pub fn train(
     let robot = Arc::new(Robot::load(&data, &config.robot)?);
     let template = Arc::new(RobotTemplate::new(robot.clone())?);
     let dof = robot.dof();
-    let (actor_dim, critic_dim) = (ObsLayout::actor(dof).size(), ObsLayout::critic(dof).size());
     let joints: Vec<String> = robot.model.joints.iter().map(|j| j.name.clone()).collect();
 
     // Fresh run or resume.
@@ -149,7 +154,7 @@ pub fn train(
         }
         let run_config = TrainConfig {
             aps: crate::aps::ApsConfig { rsi_fraction: config.aps.rsi_fraction, ..saved.aps.clone() },
-            env: EnvConfig { eval_noise_deg: config.env.eval_noise_deg, ..saved.env.clone() },
+            env: EnvConfig { ref_noise_max_deg: config.env.ref_noise_max_deg, ..saved.env.clone() },
             ppo: crate::config::PpoConfig { desired_kl: config.ppo.desired_kl, ..saved.ppo.clone() },
             budget: config.budget.clone(),
             checkpoint_every: config.checkpoint_every,
@@ -158,6 +163,7 @@ pub fn train(
             ..saved.clone()
         };
         run_config.validate()?;
+        let (actor_dim, critic_dim) = obs_dims(&run_config, dof);
         let ppo = checkpoint::restore_ppo(
             &ckpt,
             &run_config.actor_config(actor_dim, dof),
@@ -175,6 +181,7 @@ pub fn train(
             )));
         }
         let run_config = TrainConfig { motions: motion_ids.clone(), ..config.clone() };
+        let (actor_dim, critic_dim) = obs_dims(&run_config, dof);
         let ppo = Ppo::new(
             run_config.ppo.clone(),
             &run_config.actor_config(actor_dim, dof),

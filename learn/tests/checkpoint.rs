@@ -25,8 +25,8 @@ fn a_restored_learner_continues_bit_exactly() {
     let mut config = quick_config("bruce", 2);
     config.motions = vec!["a".into(), "b".into()];
     let dof = bruce.dof();
-    let actor = config.actor_config(ObsLayout::actor(dof).size(), dof);
-    let critic = config.critic_config(ObsLayout::critic(dof).size());
+    let actor = config.actor_config(ObsLayout::actor(config.env.observation, dof).size(), dof);
+    let critic = config.critic_config(ObsLayout::critic(config.env.observation, dof).size());
     let cancel = AtomicBool::new(false);
 
     let mut ppo = Ppo::new(config.ppo.clone(), &actor, &critic, config.seed).expect("ppo");
@@ -211,4 +211,21 @@ fn the_shipped_policy_acts_the_same_one_at_a_time_and_in_batches() {
             assert!((a - b).abs() <= 1e-4 * scale.max(1.0), "{a} vs {b}");
         }
     }
+}
+
+/// Policies written before the observation layout was recorded read the layout they were trained on (`v1`),
+/// and the environment they play in follows them.
+#[test]
+fn a_policy_from_before_observation_versions_plays_with_the_first_layout() {
+    use ictrl_sim::env::{EnvConfig, ObsVersion, Policy};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../checkpoints/bruce-walk");
+    let config = std::fs::read_to_string(dir.join("policy/config.json")).expect("policy config");
+    assert!(!config.contains("\"observation\""), "the shipped policy predates the field");
+    let policy = CheckpointPolicy::load(&dir).expect("shipped policy");
+    assert_eq!(policy.observation(), Some(ObsVersion::V1));
+    assert_eq!(policy.obs_dim(), ObsLayout::actor(ObsVersion::V1, policy.dof()).size());
+    policy.check_robot("bruce", policy.dof()).expect("fits bruce");
+    assert_ne!(ObsLayout::actor(ObsVersion::V2, policy.dof()).size(), policy.obs_dim());
+    assert_eq!(EnvConfig::evaluation().observation, ObsVersion::V2, "new environments are v2");
+    assert_eq!(EnvConfig::evaluation().for_policy(&policy).observation, ObsVersion::V1);
 }

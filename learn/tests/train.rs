@@ -72,7 +72,7 @@ fn smoke_two_iterations_log_every_metric_and_write_a_loadable_checkpoint() {
     assert_eq!(policy.solver(), Some(bruce.config.solver()));
     assert_eq!(policy.config().iteration, 2);
     policy.check_robot("bruce", bruce.dof()).expect("fits bruce");
-    let u = policy.act(&vec![0.0; ObsLayout::actor(bruce.dof()).size()]);
+    let u = policy.act(&vec![0.0; ObsLayout::actor(policy.observation().expect("a checkpoint knows its observation"), bruce.dof()).size()]);
     assert_eq!(u.len(), bruce.dof());
     assert!(u.iter().all(|x| x.is_finite()));
     let _ = std::fs::remove_dir_all(&out);

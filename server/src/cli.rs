@@ -155,6 +155,9 @@ pub struct MotionSelection {
     pub category: Option<String>,
     #[arg(long)]
     pub all: bool,
+    /// Comma-separated motion ids left out of the selection (e.g. a held-out split).
+    #[arg(long)]
+    pub exclude: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -192,10 +195,15 @@ pub struct TrainArgs {
     /// learning rate; on --resume the run's own setting unless given).
     #[arg(long)]
     pub desired_kl: Option<f64>,
-    /// σ (degrees) of Gaussian noise on q_ref during training, the noise of `eval --noise-deg` (default 0; on
-    /// --resume the run's own value unless given).
-    #[arg(long)]
+    /// Reference noise during training: every episode draws σ uniformly from [0, X] degrees for the Gaussian
+    /// noise on q_ref (the noise of `eval --noise-deg`). Default 0; on --resume the run's own value unless
+    /// given.
+    #[arg(long, value_name = "X")]
     pub ref_noise_deg: Option<f64>,
+    /// End training episodes when the root strays more than the success radius (0.5 m × robot scale) from
+    /// the reference, so that reaching a clip's end means tracking it (a new run's setting, kept on --resume).
+    #[arg(long)]
+    pub end_on_root_deviation: bool,
     /// Complete checkpoints kept in the run directory (default 2).
     #[arg(long)]
     pub keep_checkpoints: Option<usize>,

@@ -107,9 +107,12 @@ pub struct TrainSpec {
     /// Adapt the learning rate to keep each update's KL near this (default: constant learning rate; a
     /// resumed run keeps its own unless given).
     pub desired_kl: Option<f64>,
-    /// σ (degrees) of Gaussian noise on q_ref during training (default 0; a resumed run keeps its own unless
-    /// given).
+    /// Reference noise during training: each episode draws σ uniformly from [0, ref_noise_deg] degrees for
+    /// the Gaussian noise on q_ref (default 0; a resumed run keeps its own unless given).
     pub ref_noise_deg: Option<f64>,
+    /// End training episodes when the root strays beyond the success radius (default false; a new run's).
+    #[serde(default)]
+    pub end_on_root_deviation: bool,
 }
 
 /// An evaluation job: the options of `ictrl eval`.
@@ -487,6 +490,7 @@ fn train_config(state: &AppState, t: &TrainSpec, motions: &[String]) -> ApiResul
         rsi_fraction: t.rsi,
         desired_kl: t.desired_kl,
         ref_noise_deg: t.ref_noise_deg,
+        end_on_root_deviation: t.end_on_root_deviation.then_some(true),
         checkpoint_every: t.checkpoint_every,
         keep_checkpoints: None,
         data_dir: Some(state.inner.config.data.root().to_path_buf()),

@@ -33,8 +33,10 @@ pub fn unix_ms() -> f64 {
 pub struct RolloutSpec {
     pub robot: String,
     pub motion: String,
-    /// A checkpoint id, or `zero` for the reference tracked by PD alone.
-    #[serde(default = "zero")]
+    /// A checkpoint id, `zero` for the reference tracked by PD alone, or `default` (also when absent): the
+    /// robot's library policy (checkpoint `<robot>-library`) when one exists, else `zero`. The session's spec
+    /// names the policy chosen.
+    #[serde(default = "default_policy")]
     pub policy: String,
     /// The residual bound; absent: the policy's own (the paper's for `zero`).
     #[serde(default)]
@@ -53,8 +55,8 @@ pub struct RolloutSpec {
     pub record: bool,
 }
 
-fn zero() -> String {
-    "zero".into()
+fn default_policy() -> String {
+    crate::api::checkpoints::DEFAULT_POLICY.into()
 }
 
 fn one() -> f64 {

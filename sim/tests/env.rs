@@ -225,3 +225,105 @@ fn a_policy_runs_in_the_physics_it_was_trained_in_unless_told_otherwise() {
     let err = ImitationEnv::new(t.clone(), bad).err().expect("0 iterations refused");
     assert!(err.to_string().contains("pgs_iterations"), "{err}");
 }
+
+/// The values of block `name` of an observation laid out by `layout`.
+fn block<'a>(layout: &ictrl_sim::env::ObsLayout, obs: &'a [f32], name: &str) -> &'a [f32] {
+    let b = layout.blocks.iter().find(|b| b.name == name).unwrap_or_else(|| panic!("no block {name}"));
+    &obs[b.start..b.start + b.len]
+}
+
+#[test]
+fn v2_observes_the_goal_relative_to_the_robot_in_its_heading_frame() {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    let t = template("bruce");
+    let base = Track::standing(&t.robot, 30, 1.0 / 60.0).expect("track");
+    // Every goal after frame 0 is the standing pose turned 90° about the vertical through the root and moved
+    // 0.1 m along world x: the robot (at frame 0) is 0.1 m behind and 90° off the goal's heading, while its
+    // feet, relative to its root and heading, are exactly where the goal's are.
+    let mut track = base.clone();
+    let p0 = base.frames[0].root_pose_world.translation.vector;
+    let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2);
+    let move_pose = |pose: &Isometry3<f64>| {
+        let p = p0 + turn * (pose.translation.vector - p0) + Vector3::new(0.1, 0.0, 0.0);
+        Isometry3::from_parts(Translation3::from(p), turn * pose.rotation)
+    };
+    for f in track.frames.iter_mut().skip(1) {
+        f.root_pose_world = move_pose(&f.root_pose_world);
+        f.torso_pose_world = move_pose(&f.torso_pose_world);
+        for foot in &mut f.feet_world {
+            let p = p0 + turn * (Vector3::new(foot[0], foot[1], foot[2]) - p0) + Vector3::new(0.1, 0.0, 0.0);
+            *foot = [p.x, p.y, p.z];
+        }
+    }
+    let mut env = ImitationEnv::new(t.clone(), EnvConfig::evaluation()).expect("env");
+    assert_eq!(env.config().observation, ictrl_sim::env::ObsVersion::V2);
+    let obs = env.reset(Arc::new(track), 0, 0).expect("reset");
+    let layout = env.actor_layout().clone();
+    assert_eq!(obs.actor_obs.len(), layout.size());
+    // The standing robot faces world x (heading 0), so its heading frame is the world's up to its yaw.
+    let yaw = {
+        let x = base.frames[0].root_pose_world.rotation * Vector3::x();
+        x.y.atan2(x.x)
+    };
+    let expect = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -yaw) * Vector3::new(0.1, 0.0, 0.0);
+    let pos = block(&layout, &obs.actor_obs, "root_pos_err_heading");
+    for (a, b) in pos.iter().zip(expect.iter()) {
+        assert!((f64::from(*a) - b).abs() < 1e-5, "root position error {pos:?}, expected {expect:?}");
+    }
+    // R_rootᵀ·R_goal = R0ᵀ·Rz(90°)·R0: a 90° turn about the root's own vertical axis (R0 is upright).
+    let r0 = base.frames[0].root_pose_world.rotation;
+    let rel = (r0.inverse() * turn * r0).to_rotation_matrix();
+    let rot = block(&layout, &obs.actor_obs, "root_rot_err_6d");
+    let m = rel.matrix();
+    let expect6: Vec<f64> = m.column(0).iter().chain(m.column(1).iter()).copied().collect();
+    for (a, b) in rot.iter().zip(&expect6) {
+        assert!((f64::from(*a) - b).abs() < 1e-5, "rotation error {rot:?}, expected {expect6:?}");
+    }
+    let feet = block(&layout, &obs.actor_obs, "feet_err_heading");
+    assert!(feet.iter().all(|x| x.abs() < 1e-3), "feet match the goal's in the heading frame: {feet:?}");
+    // The first layout has none of these blocks.
+    let v1 = EnvConfig { observation: ictrl_sim::env::ObsVersion::V1, ..EnvConfig::evaluation() };
+    let env1 = ImitationEnv::new(t.clone(), v1).expect("v1 env");
+    assert_eq!(env1.actor_layout().size() + 15, layout.size());
+    assert!(env1.actor_layout().blocks.iter().all(|b| b.name != "root_pos_err_heading"));
+}
+
+#[test]
+fn training_reference_noise_varies_per_episode_and_only_the_actor_sees_it() {
+    let t = template("bruce");
+    let track = standing_track(&t, 30);
+    let clean: Vec<f64> = track.frames[1].q_rad.clone();
+    let config = EnvConfig { ref_noise_max_deg: 10.0, randomization: Randomization::OFF, ..EnvConfig::evaluation() };
+    let mut env = ImitationEnv::new(t.clone(), config).expect("env");
+    let (actor, critic) = (env.actor_layout().clone(), env.critic_layout().clone());
+    let mut rms = Vec::new();
+    for seed in 0..24 {
+        let obs = env.reset(track.clone(), 0, seed).expect("reset");
+        let noisy = block(&actor, &obs.actor_obs, "q_ref");
+        let seen_by_critic = block(&critic, &obs.critic_obs, "q_ref");
+        for (c, q) in seen_by_critic.iter().zip(&clean) {
+            assert!((f64::from(*c) - q).abs() < 1e-6, "the critic sees the clean reference");
+        }
+        let r = (noisy.iter().zip(&clean).map(|(a, q)| (f64::from(*a) - q).powi(2)).sum::<f64>() / clean.len() as f64)
+            .sqrt();
+        rms.push(r.to_degrees());
+    }
+    let (lo, hi) = rms.iter().fold((f64::MAX, 0.0f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+    // σ ~ U(0, 10°) per episode: some episodes nearly clean, some near 10°, none far beyond.
+    assert!(lo < 3.0 && hi > 6.0 && hi < 20.0, "per-episode noise rms {rms:?}");
+
+    // A fixed evaluation σ replaces the per-episode draw.
+    env.set_eval_noise_deg(0.0).expect("σ = 0");
+    let obs = env.reset(track.clone(), 0, 99).expect("reset");
+    let q = block(&actor, &obs.actor_obs, "q_ref");
+    assert!(q.iter().zip(&clean).all(|(a, b)| (f64::from(*a) - b).abs() < 1e-6), "no noise at σ = 0");
+
+    // In the first layout (as its policies were trained) the critic saw the noisy reference too.
+    let v1 = EnvConfig { observation: ictrl_sim::env::ObsVersion::V1, eval_noise_deg: 5.0, ..EnvConfig::evaluation() };
+    let mut env = ImitationEnv::new(t.clone(), v1).expect("v1 env");
+    let obs = env.reset(track, 0, 3).expect("reset");
+    assert_eq!(
+        block(env.actor_layout(), &obs.actor_obs, "q_ref"),
+        block(env.critic_layout(), &obs.critic_obs, "q_ref")
+    );
+}

@@ -163,8 +163,11 @@ describe('browser client', () => {
     assert.equal(f.exe.root_quat_wxyz.length, 4);
     assert.equal(f.exe.root_pos.length, 3);
     assert.ok(f.frame >= 1 && f.frame < f.frames, `frame ${f.frame} of ${f.frames}`);
-    const shown1 = Number(await page.getAttribute('#hud', 'data-frame'));
-    await page.waitForFunction((k) => Number(document.querySelector('#hud').dataset.frame) > k, shown1, { timeout: 20_000 });
+    // The HUD shows the newest frame that arrived. A short episode (a robot that falls) may already have ended by
+    // now, so the check is that the client catches up with what was streamed, not that more frames keep coming.
+    const last = rolloutFrames().at(-1).msg.frame;
+    await page.waitForFunction((k) => Number(document.querySelector('#hud').dataset.frame) >= k, last, { timeout: 20_000 });
+    assert.match(await page.getAttribute('#hud', 'data-state'), /^(playing|ended|paused)$/);
     const received = Number(await page.getAttribute('#hud', 'data-frames-received'));
     assert.ok(received >= 10, `the client counted ${received} frames`);
     await settle(page, 200);

@@ -58,7 +58,8 @@ export class Player extends EventTarget {
     if (!this.rollout) this.#status(`Ready: ${motion.id} on ${this.robot?.display_name ?? '…'}.`);
   }
 
-  /** Checkpoints for the picker (only the current robot's are offered), plus "reference only". */
+  /** Checkpoints for the picker (only the current robot's are offered), plus "reference only". The choice is
+   * kept while it is offered; otherwise the robot's library policy is picked when it has one. */
   setCheckpoints(list) {
     const current = this.ui.policy.value;
     const mine = list.filter((c) => !this.robot || c.robot === this.robot.name);
@@ -67,7 +68,10 @@ export class Player extends EventTarget {
       el('option', { value: 'zero' }, 'Reference only (policy “zero”)'),
       ...mine.map((c) => el('option', { value: c.id },
         `${c.id} · ${fmtCount(c.env_steps)} steps${c.eval?.success_rate != null ? ` · success ${fmtPercent(c.eval.success_rate, 0)}` : ''}`)));
-    this.ui.policy.value = [...this.ui.policy.options].some((o) => o.value === current) ? current : 'zero';
+    const library = mine.find((c) => c.library)?.id;
+    const kept = [...this.ui.policy.options].some((o) => o.value === current) ? current : null;
+    this.ui.policy.value = kept ?? library ?? 'zero';
+    if (!kept && library) this.#applyPolicyDelta();
   }
 
   selectPolicy(id) {

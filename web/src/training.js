@@ -118,6 +118,7 @@ export class Training extends EventTarget {
     sel.replaceChildren(el('option', { value: 'zero' }, 'Reference only (baseline “zero”)'),
       ...this.checkpoints.filter((c) => c.robot === robot).map((c) => el('option', { value: c.id }, c.id)));
     if ([...sel.options].some((o) => o.value === current)) sel.value = current;
+    else sel.value = this.checkpoints.find((c) => c.robot === robot && c.library)?.id ?? 'zero';
   }
 
   #spec() {

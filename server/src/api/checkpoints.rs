@@ -32,6 +32,18 @@ pub fn router() -> Router<AppState> {
         .route("/checkpoints/{id}", get(checkpoints_get).delete(checkpoints_delete))
 }
 
+/// The policy name that stands for a robot's library policy, or `zero` when it has none.
+pub const DEFAULT_POLICY: &str = "default";
+
+/// The id of a robot's library policy: the checkpoint `<robot>-library`, one policy over the motion library,
+/// when it exists and drives that robot.
+pub fn library_policy(state: &AppState, robot: &str) -> Option<String> {
+    let id = format!("{robot}-library");
+    let dir = state.inner.config.checkpoints_dir.join(&id);
+    let policy: PolicyConfig = read(&resolve_policy_dir(&dir).ok()?.join(CONFIG_FILE))?;
+    (policy.robot == robot).then_some(id)
+}
+
 /// The policy a rollout asks for: `zero` or a checkpoint id in the checkpoints folder.
 pub fn policy_for(state: &AppState, policy: &str, robot: &Arc<Robot>) -> ApiResult<Box<dyn Policy>> {
     if policy == "zero" {
@@ -96,6 +108,8 @@ fn entry(state: &AppState, id: &str, dir: &Path) -> Option<(Value, PolicyConfig)
         "created": modified(&policy_dir.join(CONFIG_FILE)),
         "run": dir.join(LATEST_FILE).is_file(),
         "shipped": dir.join(README_FILE).is_file(),
+        "library": id == format!("{}-library", policy.robot),
+        "observation": policy.observation,
         "training_job": training,
         "eval": evals.first().map(|(f, r)| eval_summary(f, r)),
     });

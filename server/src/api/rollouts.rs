@@ -28,8 +28,11 @@ pub fn router() -> Router<AppState> {
 
 /// Starts a rollout session (it begins playing when the first viewer connects).
 #[utoipa::path(post, path = "/api/rollouts", responses((status = 201, description = "{id}"), (status = 400), (status = 404)))]
-pub async fn rollouts_create(State(state): State<AppState>, ApiJson(spec): ApiJson<RolloutSpec>) -> ApiResult<impl IntoResponse> {
+pub async fn rollouts_create(State(state): State<AppState>, ApiJson(mut spec): ApiJson<RolloutSpec>) -> ApiResult<impl IntoResponse> {
     let entry = state.robot(&spec.robot)?;
+    if spec.policy == crate::api::checkpoints::DEFAULT_POLICY {
+        spec.policy = crate::api::checkpoints::library_policy(&state, &spec.robot).unwrap_or_else(|| "zero".into());
+    }
     check_id("motion", &spec.motion)?;
     if state.library().get(&spec.motion).is_none() {
         return Err(AppError::not_found(format!("unknown motion '{}'", spec.motion)));

@@ -129,6 +129,7 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
             rsi: None,
             desired_kl: None,
             ref_noise_deg: None,
+            end_on_root_deviation: false,
         });
         let job = state.inner.jobs.start(&state, spec)?;
         // Let it reach its first iteration so the viewers compete with a running trainer.

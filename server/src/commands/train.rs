@@ -24,10 +24,22 @@ pub fn motion_ids(lib: &MotionLibrary, sel: &MotionSelection) -> Result<Vec<Stri
     } else {
         bail!("choose motions with --motions ID,ID, --category C or --all");
     };
-    lib.select(&choice).map_err(|e| match e {
+    let mut ids = lib.select(&choice).map_err(|e| match e {
         SelectError::UnknownMotion(_) => anyhow::anyhow!("{e} (see `ictrl motions`)"),
         _ => e.into(),
-    })
+    })?;
+    if let Some(list) = &sel.exclude {
+        for id in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            if lib.get(id).is_none() {
+                bail!("--exclude: unknown motion '{id}' (see `ictrl motions`)");
+            }
+            ids.retain(|m| m != id);
+        }
+        if ids.is_empty() {
+            bail!("--exclude leaves no motions");
+        }
+    }
+    Ok(ids)
 }
 
 /// Retargeted tracks for `ids` on `robot`.
@@ -76,6 +88,7 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
         rsi_fraction: args.rsi,
         desired_kl: args.desired_kl,
         ref_noise_deg: args.ref_noise_deg,
+        end_on_root_deviation: args.end_on_root_deviation.then_some(true),
         checkpoint_every: None,
         keep_checkpoints: args.keep_checkpoints,
         data_dir: Some(data.root().to_path_buf()),
@@ -148,11 +161,9 @@ pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
     if args.json {
         return super::print_json(&report);
     }
-    for level in &report.levels {
-        let m = &level.mean;
+    let line = |label: &str, m: &ictrl_sim::env::MetricsSummary| {
         println!(
-            "σ = {:>4.1}°: living {:>5.1} %  success {:>5.1} %  style {:.3} m  root {:.3} m  root rot {:.1}°  {:.1} steps  ({} rollouts)",
-            level.noise_deg,
+            "{label}: living {:>5.1} %  success {:>5.1} %  style {:.3} m  root {:.3} m  root rot {:>4.1}°  {:>6.1} steps  ({} rollouts)",
             100.0 * m.living_rate,
             100.0 * m.success_rate,
             m.style_dist_m,
@@ -161,8 +172,30 @@ pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
             m.frames_mean,
             m.rollouts
         );
+    };
+    for level in &report.levels {
+        let categories = by_category(&lib, &level.motions);
+        if categories.len() > 1 {
+            for (category, summary) in &categories {
+                line(&format!("σ = {:>4.1}°  {category:<10}", level.noise_deg), summary);
+            }
+        }
+        line(&format!("σ = {:>4.1}°  {:<10}", level.noise_deg, "all"), &level.mean);
     }
     Ok(())
+}
+
+/// The rollouts of each motion category (sorted by name), summarised together.
+fn by_category(
+    lib: &MotionLibrary,
+    motions: &[ictrl_learn::MotionEval],
+) -> Vec<(String, ictrl_sim::env::MetricsSummary)> {
+    let mut groups: std::collections::BTreeMap<String, Vec<ictrl_sim::env::RolloutReport>> = Default::default();
+    for m in motions {
+        let category = lib.get(&m.motion).map_or_else(|| "other".to_string(), |e| e.category.clone());
+        groups.entry(category).or_default().extend(m.rollouts.iter().cloned());
+    }
+    groups.into_iter().map(|(c, r)| (c, ictrl_sim::env::MetricsSummary::of(&r))).collect()
 }
 
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {

@@ -10,14 +10,14 @@ use std::sync::Arc;
 
 use ictrl_robots::SolverSettings;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use super::action::{Delta, ResidualMap};
 use super::metrics::{MetricsAccumulator, RolloutReport, StepErrors};
-use super::observation::ObsLayout;
+use super::observation::{ObsLayout, ObsVersion};
 use super::policy::Policy;
 use super::randomization::Randomization;
 use super::rewards::{self, RewardConfig, RewardTerms};
@@ -56,9 +56,13 @@ impl Default for Termination {
     }
 }
 
-/// Everything that configures an environment (all robots share the defaults, SPEC §2).
+/// Everything that configures an environment (all robots share the defaults).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EnvConfig {
+    /// The observation layout ([`ObsVersion`]). New configurations get the newest; configurations saved
+    /// before the field existed read as `v1`, the layout they were trained on.
+    #[serde(default = "ObsVersion::legacy")]
+    pub observation: ObsVersion,
     pub delta: Delta,
     pub rewards: RewardConfig,
     pub randomization: Randomization,
@@ -66,6 +70,11 @@ pub struct EnvConfig {
     pub termination: Termination,
     /// σ of the Gaussian noise added to `q_ref` (degrees), for the noise-robustness evaluation. Default 0.
     pub eval_noise_deg: f64,
+    /// Training with reference noise: when above 0, every episode draws its own σ uniformly from
+    /// `[0, ref_noise_max_deg]` (degrees) instead of using `eval_noise_deg`, so the policy meets clean and
+    /// noisy references alike. Default 0.
+    #[serde(default)]
+    pub ref_noise_max_deg: f64,
     /// Physics solver settings; `None` (the default) means the robot's own. Training records the settings it
     /// used, and rollouts of a policy use the policy's ([`EnvConfig::for_policy`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -81,7 +90,9 @@ impl Default for EnvConfig {
             terrain: TerrainKind::Flat,
             termination: Termination::default(),
             eval_noise_deg: 0.0,
+            ref_noise_max_deg: 0.0,
             solver: None,
+            observation: ObsVersion::default(),
         }
     }
 }
@@ -93,9 +104,13 @@ impl EnvConfig {
     }
 
     /// These settings with the policy's solver settings, when the policy knows the physics it was trained in
-    /// and none are set here.
+    /// and none are set here, and with the observation layout the policy reads.
     pub fn for_policy(self, policy: &dyn Policy) -> Self {
-        Self { solver: self.solver.or_else(|| policy.solver()), ..self }
+        Self {
+            solver: self.solver.or_else(|| policy.solver()),
+            observation: policy.observation().unwrap_or(self.observation),
+            ..self
+        }
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -103,11 +118,10 @@ impl EnvConfig {
         if let Some(solver) = &self.solver {
             solver.validate().map_err(SimError::Invalid)?;
         }
-        if !(self.eval_noise_deg.is_finite() && (0.0..=90.0).contains(&self.eval_noise_deg)) {
-            return Err(SimError::Invalid(format!(
-                "noise must be between 0 and 90 degrees, got {}",
-                self.eval_noise_deg
-            )));
+        for (what, v) in [("noise", self.eval_noise_deg), ("training reference noise", self.ref_noise_max_deg)] {
+            if !(v.is_finite() && (0.0..=90.0).contains(&v)) {
+                return Err(SimError::Invalid(format!("{what} must be between 0 and 90 degrees, got {v}")));
+            }
         }
         Ok(())
     }
@@ -201,8 +215,8 @@ impl ImitationEnv {
         let success_threshold_m = 0.5 * robot.config.scale;
         Ok(Self {
             residual,
-            actor_layout: ObsLayout::actor(dof),
-            critic_layout: ObsLayout::critic(dof),
+            actor_layout: ObsLayout::actor(config.observation, dof),
+            critic_layout: ObsLayout::critic(config.observation, dof),
             track: None,
             world: None,
             frame: 0,
@@ -256,12 +270,14 @@ impl ImitationEnv {
         Ok(())
     }
 
-    /// Changes the evaluation noise σ on `q_ref` (degrees), also mid-episode.
+    /// Changes the evaluation noise σ on `q_ref` (degrees), also mid-episode; it replaces any per-episode
+    /// training noise.
     pub fn set_eval_noise_deg(&mut self, sigma_deg: f64) -> Result<()> {
-        let cfg = EnvConfig { eval_noise_deg: sigma_deg, ..self.config.clone() };
+        let cfg = EnvConfig { eval_noise_deg: sigma_deg, ref_noise_max_deg: 0.0, ..self.config.clone() };
         cfg.validate()?;
         self.noise = noise_dist(sigma_deg)?;
         self.config.eval_noise_deg = sigma_deg;
+        self.config.ref_noise_max_deg = 0.0;
         Ok(())
     }
 
@@ -281,6 +297,10 @@ impl ImitationEnv {
             )));
         }
         self.rng = ChaCha8Rng::seed_from_u64(seed);
+        if self.config.ref_noise_max_deg > 0.0 {
+            let sigma = self.rng.random_range(0.0..=self.config.ref_noise_max_deg);
+            self.noise = noise_dist(sigma)?;
+        }
         let robot = &self.template.robot;
         let draw = self.config.randomization.draw_dynamics(robot.dof(), self.template.bodies.len(), &mut self.rng);
         let terrain = match self.config.terrain {
@@ -488,32 +508,40 @@ impl ImitationEnv {
         let v_ref = g_rinv * goal.root_linvel_world;
         let w_ref = g_rinv * goal.root_angvel_world;
 
+        let v2 = self.config.observation == ObsVersion::V2;
+        let poses = world.link_poses();
+        let goal_errors = v2.then(|| goal_errors_in_heading(robot, &root, &poses, goal));
+
         let mut critic = Vec::with_capacity(self.critic_layout.size());
-        let push_actor = |out: &mut Vec<f32>, q: &[f64], qd: &[f64], w_local: &[f64; 3]| {
+        let push_actor = |out: &mut Vec<f32>, q: &[f64], qd: &[f64], w_local: &[f64; 3], q_ref: &[f64]| {
             out.extend(q.iter().map(|x| *x as f32));
             out.extend(qd.iter().map(|x| *x as f32));
             out.extend(v_local.iter().map(|x| *x as f32));
             out.extend(w_local.iter().map(|x| *x as f32));
             out.extend(self.last_action.iter().copied());
             out.extend(gravity.iter().map(|x| *x as f32));
-            out.extend(self.goal_q_noisy.iter().map(|x| *x as f32));
+            out.extend(q_ref.iter().map(|x| *x as f32));
             out.extend(goal.qd_rad_s.iter().map(|x| *x as f32));
             out.extend(v_ref.iter().map(|x| *x as f32));
             out.extend(w_ref.iter().map(|x| *x as f32));
             out.push(goal.torso_pose_world.translation.z as f32);
+            if let Some(e) = &goal_errors {
+                out.extend(e.iter().map(|x| *x as f32));
+            }
         };
-        push_actor(&mut critic, &q, &qd, &[w_local.x, w_local.y, w_local.z]);
+        // v1 (as trained): the critic saw the noisy reference too; v2: the clean one.
+        let critic_q_ref = if v2 { &goal.q_rad } else { &self.goal_q_noisy };
+        push_actor(&mut critic, &q, &qd, &[w_local.x, w_local.y, w_local.z], critic_q_ref);
         let (mut qn, mut qdn, mut wn) = (q.clone(), qd.clone(), [w_local.x, w_local.y, w_local.z]);
         self.config.randomization.add_sensor_noise(&mut qn, &mut qdn, &mut wn, &mut self.rng);
         let mut actor = Vec::with_capacity(self.actor_layout.size());
-        push_actor(&mut actor, &qn, &qdn, &wn);
+        push_actor(&mut actor, &qn, &qdn, &wn, &self.goal_q_noisy);
 
         let ground = Vector3::new(goal.root_pose_world.translation.x, goal.root_pose_world.translation.y, 0.0);
         critic.extend((root.translation.vector - ground).iter().map(|x| *x as f32));
         critic.extend(quat(&root.rotation).iter().map(|x| *x as f32));
         critic.extend((goal.root_pose_world.translation.vector - ground).iter().map(|x| *x as f32));
         critic.extend(quat(&goal.root_pose_world.rotation).iter().map(|x| *x as f32));
-        let poses = world.link_poses();
         for l in [robot.left_foot_link, robot.right_foot_link] {
             let p = root.inverse_transform_point(&Point3::from(poses[l].translation.vector));
             critic.extend(p.coords.iter().map(|x| *x as f32));
@@ -536,6 +564,40 @@ impl EnvConfig {
             TerrainKind::Rough => Terrain::rough(0).max_height_m(),
         }
     }
+}
+
+/// The yaw-only rotation of `rotation` (its heading about the world's vertical axis).
+fn heading(rotation: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let x = rotation * Vector3::x();
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), x.y.atan2(x.x))
+}
+
+/// The `v2` goal errors: goal root position minus root position in the root's heading frame (3), the goal
+/// root orientation relative to the root as the first two columns of `R_rootᵀ·R_goal` (6), and for each foot
+/// the goal's root-relative position minus the robot's, each expressed in its own root's heading frame (6).
+fn goal_errors_in_heading(
+    robot: &ictrl_robots::Robot,
+    root: &nalgebra::Isometry3<f64>,
+    poses: &[nalgebra::Isometry3<f64>],
+    goal: &super::track::TrackFrame,
+) -> [f64; 15] {
+    let h_inv = heading(&root.rotation).inverse();
+    let goal_root = &goal.root_pose_world;
+    let hg_inv = heading(&goal_root.rotation).inverse();
+    let dp = h_inv * (goal_root.translation.vector - root.translation.vector);
+    let rel = (root.rotation.inverse() * goal_root.rotation).to_rotation_matrix();
+    let m = rel.matrix();
+    let mut out = [0.0; 15];
+    out[..3].copy_from_slice(dp.as_slice());
+    out[3..6].copy_from_slice(m.column(0).as_slice());
+    out[6..9].copy_from_slice(m.column(1).as_slice());
+    for (k, link) in [robot.left_foot_link, robot.right_foot_link].into_iter().enumerate() {
+        let f = goal.feet_world[k];
+        let goal_foot = hg_inv * (Vector3::new(f[0], f[1], f[2]) - goal_root.translation.vector);
+        let foot = h_inv * (poses[link].translation.vector - root.translation.vector);
+        out[9 + 3 * k..12 + 3 * k].copy_from_slice((goal_foot - foot).as_slice());
+    }
+    out
 }
 
 fn noise_dist(sigma_deg: f64) -> Result<Option<Normal<f64>>> {

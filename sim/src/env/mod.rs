@@ -1,4 +1,4 @@
-//! The imitation environment (SPEC §3–§7, §9): bounded residual control, observations, rewards,
+//! The imitation environment: bounded residual control, observations, rewards,
 //! termination, domain randomization, metrics and vectorised stepping.
 
 pub mod action;
@@ -19,7 +19,7 @@ pub use imitation::{
     TerrainKind,
 };
 pub use metrics::{MetricsSummary, RolloutReport, StepErrors};
-pub use observation::ObsLayout;
+pub use observation::{ObsLayout, ObsVersion};
 pub use policy::{Policy, ZeroPolicy, delta_for};
 pub use randomization::Randomization;
 pub use rewards::{RewardConfig, RewardTerms};

@@ -1,6 +1,6 @@
 //! What drives an environment: anything that maps an actor observation to a raw action `u`.
 
-/// A policy acting on actor observations (layout: [`super::ObsLayout::actor`]).
+/// A policy acting on actor observations (layout: [`super::ObsLayout::actor`] of [`Policy::observation`]).
 pub trait Policy: Send {
     /// Name for logs and reports (`zero`, or a checkpoint id).
     fn name(&self) -> &str;
@@ -14,6 +14,11 @@ pub trait Policy: Send {
     /// The residual bound the policy was trained with, when known: the δ to play it with unless the user
     /// chooses another (an unbounded policy squashed into the paper's bounds is another policy).
     fn delta(&self) -> Option<super::Delta> {
+        None
+    }
+    /// The observation the policy reads, when it reads any (a checkpoint); `None` for policies that ignore
+    /// observations.
+    fn observation(&self) -> Option<super::ObsVersion> {
         None
     }
 }
