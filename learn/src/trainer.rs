@@ -13,7 +13,8 @@
 //!   `keep_checkpoints`, `data_dir`, `aps.rsi_fraction`, `ppo.desired_kl` and `env.ref_noise_max_deg`, which come
 //!   from `config` (so a resumed run can add random-start episodes, an adaptive learning rate or reference
 //!   noise); robot and motions must match.
-//!   Without `resume`, `out_dir` must not hold a run yet.
+//!   Without `resume`, `out_dir` must not hold a run yet. A directory whose run died before its first
+//!   checkpoint holds no run: it can be started again, with or without `resume`.
 //! - `cancel`: raise it (Ctrl-C, the server's cancel) to stop within about a second; the run writes a
 //!   checkpoint and returns normally with [`StopReason::Cancelled`].
 //! - `progress`: called after every iteration with its [`IterationLog`].
@@ -132,12 +133,14 @@ pub fn train(
     let dof = robot.dof();
     let joints: Vec<String> = robot.model.joints.iter().map(|j| j.name.clone()).collect();
 
-    // Fresh run or resume.
+    // Fresh run or resume. A run directory without a checkpoint (a run killed before its first one) has
+    // nothing to continue from: resuming it starts the run again.
     let existing = checkpoint::read_latest(out_dir)?;
+    if resume && !out_dir.is_dir() {
+        return Err(LearnError::Invalid(format!("cannot resume: {} holds no checkpoint", out_dir.display())));
+    }
+    let resume = resume && existing.is_some();
     let (run_config, mut ppo, aps, mut state) = if resume {
-        if existing.is_none() {
-            return Err(LearnError::Invalid(format!("cannot resume: {} holds no checkpoint", out_dir.display())));
-        }
         let ckpt = checkpoint::load(out_dir)?;
         let saved = &ckpt.config;
         if saved.robot != config.robot {
@@ -181,6 +184,8 @@ pub fn train(
             )));
         }
         let run_config = TrainConfig { motions: motion_ids.clone(), ..config.clone() };
+        // Lines logged by an attempt that died before its first checkpoint are not part of this run.
+        truncate_metrics(out_dir, 0)?;
         let (actor_dim, critic_dim) = obs_dims(&run_config, dof);
         let ppo = Ppo::new(
             run_config.ppo.clone(),

@@ -246,6 +246,28 @@ fn bad_options_give_clear_errors() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// A run killed before its first checkpoint leaves a run directory with log lines and nothing to resume:
+/// both a resume and a fresh start run it again, and the log holds only the new run's iterations.
+#[test]
+fn a_run_killed_before_its_first_checkpoint_can_be_started_again() {
+    let bruce = robot("bruce");
+    let track = || vec![standing(&bruce, 30, "stand")];
+    let done = tmpdir("killed-source");
+    train(quick_config("bruce", 2), track(), &done, false, no_cancel(), |_| {}).expect("a run");
+    for resume in [true, false] {
+        let out = tmpdir(if resume { "killed-resume" } else { "killed-fresh" });
+        std::fs::create_dir_all(&out).expect("dir");
+        // What `kill -9` before the first checkpoint leaves: the metrics of the iterations logged so far.
+        std::fs::copy(done.join(ictrl_learn::METRICS_FILE), out.join(ictrl_learn::METRICS_FILE)).expect("copy");
+        let summary = train(quick_config("bruce", 3), track(), &out, resume, no_cancel(), |_| {}).expect("runs again");
+        assert_eq!(summary.iterations, 3, "resume = {resume}");
+        let lines = ictrl_learn::read_metrics(&out).expect("metrics");
+        assert_eq!(lines.iter().map(|l| l.iteration).collect::<Vec<_>>(), vec![1, 2, 3], "resume = {resume}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    let _ = std::fs::remove_dir_all(&done);
+}
+
 /// Two runs with the same seed on one machine are identical: every logged number but the timings, and the
 /// policy's weights to the bit (the actor and critic train on two threads, each deterministic).
 #[test]

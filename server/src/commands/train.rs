@@ -72,7 +72,11 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
         (None, Some(n)) => Budget::steps(n),
         _ => bail!("give exactly one of --minutes M or --steps N"),
     };
-    let saved = if args.resume { Some(ictrl_learn::checkpoint::load(&args.out)?.config) } else { None };
+    let has_checkpoint = ictrl_learn::checkpoint::read_latest(&args.out)?.is_some();
+    if args.resume && args.out.is_dir() && !has_checkpoint {
+        eprintln!("{} has no checkpoint yet (the run stopped before its first): starting it again", args.out.display());
+    }
+    let saved = if args.resume && has_checkpoint { Some(ictrl_learn::checkpoint::load(&args.out)?.config) } else { None };
     let config = TrainChoices {
         robot: robot.name().to_string(),
         motions: ids.clone(),
