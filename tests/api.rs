@@ -4,7 +4,7 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{Server, next_json, rrd_entity_paths};
+use common::{Server, next_json, rrd_entity_paths, temp_dir};
 use serde_json::json;
 use tungstenite::Message;
 
@@ -165,4 +165,36 @@ fn rollout_streams_frames_takes_live_delta_and_records() {
     assert_eq!(status["status"]["state"], "done");
     assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
     assert_eq!(s.get(&format!("/api/rollouts/{id}")).0, 404);
+}
+
+/// A robot's library policy (the checkpoint `<robot>-library`) is marked in the listing and plays when a
+/// rollout names no policy; a robot without one plays the reference only.
+#[test]
+fn a_rollout_without_a_policy_plays_the_robot_s_library_policy() {
+    let dir = temp_dir("library-default");
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../checkpoints/bruce-walk");
+    let library = dir.join("bruce-library");
+    std::fs::create_dir_all(library.join("policy")).expect("dir");
+    for f in ["config.json", "README.md", "eval.json"] {
+        std::fs::copy(shipped.join(f), library.join(f)).expect("copy");
+    }
+    for f in ["config.json", "actor.bpk", "normalizer.json"] {
+        std::fs::copy(shipped.join("policy").join(f), library.join("policy").join(f)).expect("copy");
+    }
+    let s = Server::start(&["--checkpoints", dir.to_str().expect("utf-8")]);
+    let (code, list) = s.get("/api/checkpoints");
+    assert_eq!(code, 200);
+    let entry = list.as_array().expect("list").iter().find(|c| c["id"] == "bruce-library").expect("listed").clone();
+    assert_eq!(entry["library"], true, "{entry}");
+    assert_eq!(entry["observation"], "v1", "a policy from before observation versions: {entry}");
+    for (robot, expected) in [("bruce", "bruce-library"), ("g1", "zero")] {
+        let (code, created) = s.post("/api/rollouts", &json!({"robot": robot, "motion": "cmu_07_01"}));
+        assert_eq!(code, 201, "{created}");
+        let id = created["id"].as_str().expect("id").to_string();
+        let (code, status) = s.get(&format!("/api/rollouts/{id}"));
+        assert_eq!(code, 200);
+        assert_eq!(status["spec"]["policy"], expected, "{robot}: {status}");
+        assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -106,3 +106,25 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
     }
     assert!(!std::path::Path::new(&kl_dir).join("latest.json").exists(), "a refused run writes no checkpoint");
 }
+
+/// `--exclude` takes clips out of a selection (a held-out split), and an evaluation over several categories
+/// prints a row per category and one for all.
+#[test]
+fn motions_can_be_held_out_and_evaluations_are_summarised_per_category() {
+    let report = json(&ictrl(&["eval", "--baseline", "zero", "--robot", "bruce", "--category", "run", "--exclude", "cmu_09_05,cmu_02_03", "--json"]));
+    let motions: Vec<&str> =
+        report["levels"][0]["motions"].as_array().expect("motions").iter().filter_map(|m| m["motion"].as_str()).collect();
+    assert_eq!(motions.len(), 8, "{motions:?}");
+    assert!(!motions.contains(&"cmu_09_05") && !motions.contains(&"cmu_02_03"), "{motions:?}");
+    let o = ictrl(&["eval", "--baseline", "zero", "--robot", "bruce", "--motions", "cmu_07_01,cmu_09_01,cmu_08_01"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let row = |label: &str| text.lines().find(|l| l.split_whitespace().nth(3) == Some(label)).map(str::to_string);
+    assert!(row("walk").is_some_and(|l| l.contains("(2 rollouts)")), "{text}");
+    assert!(row("run").is_some_and(|l| l.contains("(1 rollouts)")), "{text}");
+    assert!(row("all").is_some_and(|l| l.contains("(3 rollouts)")), "{text}");
+    for (exclude, expected) in [("nope", "unknown motion 'nope'"), ("cmu_07_01", "leaves no motions")] {
+        let o = ictrl(&["eval", "--baseline", "zero", "--robot", "bruce", "--motions", "cmu_07_01", "--exclude", exclude]);
+        assert!(!o.status.success() && stderr(&o).contains(expected), "{exclude}: {}", stderr(&o));
+    }
+}
