@@ -34,6 +34,8 @@ describe('training dashboard', () => {
     await page.uncheck('#job-dr');
     // a δ of its own for the legs: the player must pick it up when it plays the checkpoint (client test)
     await page.fill('#job-delta-legs', '25');
+    // training with reference noise: each episode draws σ from [0, 4°]
+    await page.fill('#job-ref-noise', '4');
     const before = await page.textContent('#job-form-status');
     await page.click('#job-start');
     await page.waitForFunction((b) => {
@@ -95,6 +97,9 @@ describe('training dashboard', () => {
     assert.match(await page.textContent(row), new RegExp(robot));
     const listed = (await getJson('/api/checkpoints')).find((c) => c.id === job.checkpoint);
     assert.equal(listed?.robot, robot);
+    assert.equal(listed?.observation, 'v2', 'a new run trains on the current observation');
+    const detail = await getJson(`/api/checkpoints/${job.checkpoint}`);
+    assert.equal(detail.config?.env?.ref_noise_max_deg, 4, 'the form\'s reference noise reached the run');
     assert.ok(await page.locator(`#job-checkpoint option[value="${job.checkpoint}"]`).count() === 1, 'it can be evaluated');
     await page.locator(row).scrollIntoViewIfNeeded();
     await settle(page, 300);

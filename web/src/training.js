@@ -139,6 +139,9 @@ export class Training extends EventTarget {
           },
         dr: $('#job-dr').checked,
         terrain: $('#job-terrain').value,
+        ref_noise_deg: Math.min(90, Math.max(0, Number($('#job-ref-noise').value) || 0)),
+        rsi: Math.min(1, Math.max(0, Number($('#job-rsi').value) || 0)),
+        end_on_root_deviation: $('#job-root-dev').checked,
         seed: Math.max(0, Math.floor(Number($('#job-seed').value) || 0)),
       };
     }
