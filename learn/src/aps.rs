@@ -1,4 +1,4 @@
-//! The Automatic Priority Scheduler (SPEC §7, the paper's Algorithm 1).
+//! The Automatic Priority Scheduler (DESIGN.md §7, the paper's Algorithm 1).
 //!
 //! Every motion `M_j` has a completion count `N_j = 0`, a priority `P_j = 0` and a random start frame
 //! `S_j`; training runs on the clip `C_j = M_j[S_j..]`. A motion `i` is sampled with weight `P_j + ε`.

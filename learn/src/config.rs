@@ -172,10 +172,10 @@ impl PpoConfig {
 /// Shape of the actor and critic MLPs (the observation and action sizes come from the robot).
 #[derive(Config, Debug, PartialEq)]
 pub struct NetworkConfig {
-    /// Units per hidden layer (default 256, SPEC §8).
+    /// Units per hidden layer (default 256, DESIGN.md §8).
     #[config(default = 256)]
     pub hidden_size: usize,
-    /// Hidden layers (default 8, SPEC §8).
+    /// Hidden layers (default 8, DESIGN.md §8).
     #[config(default = 8)]
     pub hidden_layers: usize,
     /// Initial `log σ` of the policy (default −2: σ ≈ 0.135, i.e. residual noise ≈ 4° on the legs and 1.4°

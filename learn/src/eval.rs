@@ -1,5 +1,5 @@
-//! Evaluation (SPEC §9): a policy plays every motion from its first frame, without domain randomization,
-//! for `episodes` episodes at each reference-noise level σ (SPEC §9 noise robustness). Per motion the
+//! Evaluation (DESIGN.md §9): a policy plays every motion from its first frame, without domain randomization,
+//! for `episodes` episodes at each reference-noise level σ (DESIGN.md §9 noise robustness). Per motion the
 //! rollouts are summarised with [`MetricsSummary::of`]; the mean over motions is the summary of all
 //! rollouts (every motion has the same number of episodes, so that is the mean of the per-motion means).
 //!

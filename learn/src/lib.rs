@@ -1,5 +1,5 @@
 //! Learning for ictrl: the actor-critic networks (burn), PPO with the Automatic Priority Scheduler,
-//! checkpoints, evaluation and the training loop (SPEC §7–§9).
+//! checkpoints, evaluation and the training loop (DESIGN.md §7–§9).
 //!
 //! | file | what lives there |
 //! |---|---|
@@ -13,7 +13,7 @@
 //! | `config.rs` | [`TrainConfig`] (env, networks, PPO hyper-parameters, APS, budget) and its defaults |
 //! | `checkpoint.rs` | the run directory, atomic checkpoints, resume, the inference export |
 //! | `policy.rs` | [`CheckpointPolicy`], a trained policy as an [`ictrl_sim::env::Policy`] |
-//! | `eval.rs` | evaluation of any policy over motions × episodes × noise levels (SPEC §9 metrics) |
+//! | `eval.rs` | evaluation of any policy over motions × episodes × noise levels (DESIGN.md §9 metrics) |
 //! | `trainer.rs` | [`train`]: the loop with budget, `metrics.jsonl`, checkpoints and cancel |
 //! | `bench.rs` | [`bench_policy`]: inference latency and throughput; [`bench_train`]: training throughput |
 //! | `rng.rs` | seed derivation and resumable random streams |

@@ -1,10 +1,10 @@
-//! The actor and the critic (SPEC §8: MLPs of 8 fully connected layers of 256 units).
+//! The actor and the critic (DESIGN.md §8: MLPs of 8 fully connected layers of 256 units).
 //!
 //! - [`Actor`]: a Gaussian policy over the raw action `u` (one entry per actuated joint). The MLP gives the
 //!   mean; the standard deviation is a learned, state-independent `log_std` vector (CleanRL
 //!   `ppo_continuous_action.py`). The environment squashes `u` into the bounded residual `a = δ ⊙ tanh(u)`
-//!   (SPEC §3), so the policy itself is an unsquashed Gaussian and needs no tanh log-prob correction.
-//! - [`Critic`]: the value function on the privileged critic observation (SPEC §4, asymmetric actor-critic).
+//!   (DESIGN.md §3), so the policy itself is an unsquashed Gaussian and needs no tanh log-prob correction.
+//! - [`Critic`]: the value function on the privileged critic observation (DESIGN.md §4, asymmetric actor-critic).
 //! - [`Agent`]: both, as one module, optimised by one Adam with one global gradient norm (as CleanRL's
 //!   `Agent`).
 //!

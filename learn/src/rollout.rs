@@ -36,9 +36,9 @@ pub struct EpisodeRecord {
     pub episode_return: f64,
     pub episode_length: usize,
     pub end: DoneReason,
-    /// The robot never fell (SPEC §9 living).
+    /// The robot never fell (DESIGN.md §9 living).
     pub lived: bool,
-    /// Lived and the root stayed within the success radius (SPEC §9 success).
+    /// Lived and the root stayed within the success radius (DESIGN.md §9 success).
     pub success: bool,
 }
 

@@ -1,4 +1,4 @@
-//! Retargeting the real clips onto the real robots (SPEC §11): joint limits, feet on the ground, limb-direction
+//! Retargeting the real clips onto the real robots (DESIGN.md §11): joint limits, feet on the ground, limb-direction
 //! error bounds, determinism, walking speed and the reference's own consistency.
 
 mod common;

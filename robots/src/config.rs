@@ -1,7 +1,7 @@
 //! Per-robot configuration: one TOML file per robot in the repository's `robots/config/` folder.
 //!
 //! The files are compiled into the binary, so `ictrl` runs from anywhere; the URDF and meshes they point at
-//! live in the data directory. A config says only what differs between robots (SPEC §2: kinematics, PD gains,
+//! live in the data directory. A config says only what differs between robots (DESIGN.md §2: kinematics, PD gains,
 //! feet/torso links, scale); rewards, δ, PPO and network settings are shared.
 
 use std::collections::BTreeMap;
@@ -24,7 +24,7 @@ pub fn robot_names() -> Vec<&'static str> {
     CONFIGS.iter().map(|(n, _)| *n).collect()
 }
 
-/// A joint group; δ (the residual bound) is set per group (SPEC §3).
+/// A joint group; δ (the residual bound) is set per group (DESIGN.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum JointGroup {
@@ -75,7 +75,7 @@ pub struct JointOverride {
     pub velocity_rad_s: f64,
 }
 
-/// A point fixed in a robot link that stands in for a human joint (SPEC §11).
+/// A point fixed in a robot link that stands in for a human joint (DESIGN.md §11).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RetargetPoint {
@@ -86,7 +86,7 @@ pub struct RetargetPoint {
     pub offset_m: [f64; 3],
 }
 
-/// How the kinematic retargeter maps a human (CMU) skeleton onto this robot (SPEC §11); the `[retarget]`
+/// How the kinematic retargeter maps a human (CMU) skeleton onto this robot (DESIGN.md §11); the `[retarget]`
 /// table of the robot config.
 ///
 /// The retargeter matches the directions of the human segments between joints named in `points` (torso
@@ -132,7 +132,7 @@ pub struct RobotConfig {
     pub display_name: String,
     /// URDF path relative to `<data>/robots`.
     pub urdf: String,
-    /// Human-to-robot scale for root positions and linear velocities (SPEC §2).
+    /// Human-to-robot scale for root positions and linear velocities (DESIGN.md §2).
     pub scale: f64,
     /// Link whose pose is the "torso" of the torso rewards.
     pub torso_link: String,
@@ -152,7 +152,7 @@ pub struct RobotConfig {
     #[serde(default = "default_pgs_iterations")]
     pub pgs_iterations: usize,
     pub groups: Groups,
-    /// Non-fixed URDF joints beyond the paper's DoF: locked at 0 (SPEC §2).
+    /// Non-fixed URDF joints beyond the paper's DoF: locked at 0 (DESIGN.md §2).
     #[serde(default)]
     pub locked: Vec<String>,
     /// Standing pose, radians; joints not named are 0.

@@ -1,11 +1,11 @@
-//! PD gains from one rule shared by every robot (SPEC §2: no per-robot tuning).
+//! PD gains from one rule shared by every robot (DESIGN.md §2: no per-robot tuning).
 //!
 //! For actuated joint `j` with effort limit `τ_max` (N·m):
 //!
 //! * **Stiffness** `kp = max(τ_max / θ_sat, c_grav · m_load · g · r_load)` (N·m/rad). The first term uses the
 //!   motor's strength: an error of `θ_sat` saturates it. The second guarantees the joint is stiffer than the
 //!   gravity load it holds (an inverted pendulum of mass `m` at lever `r` falls when the stiffness is below
-//!   `m·g·r`; FACTS.md saw weak ankles tip robots over). The load of a leg joint is everything on the far side
+//!   `m·g·r`; weaker ankles tipped robots over in `ictrl stand`, DESIGN.md §2). The load of a leg joint is everything on the far side
 //!   of it from the foot (in single support one leg carries the whole body); the load of a torso or arm joint
 //!   is its subtree. `r_load` is the distance of the load's centre of mass from the joint axis, in the default
 //!   pose.

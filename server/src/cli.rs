@@ -51,7 +51,7 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Play one evaluation episode of a policy on a motion and report the SPEC §9 metrics.
+    /// Play one evaluation episode of a policy on a motion and report the DESIGN.md §9 metrics.
     Rollout(RolloutArgs),
     /// Record one episode of a policy on a motion as a rerun `.rrd` file.
     Record {
@@ -72,7 +72,7 @@ pub enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Evaluate a checkpoint or the zero-residual baseline (SPEC §9 metrics).
+    /// Evaluate a checkpoint or the zero-residual baseline (DESIGN.md §9 metrics).
     Eval(EvalArgs),
     /// Hold a robot's default pose under PD on flat ground and report whether it stays up.
     Stand(StandArgs),

@@ -1,4 +1,4 @@
-//! `ictrl rollout`: one evaluation episode of a policy on a motion, with the SPEC §9 metrics.
+//! `ictrl rollout`: one evaluation episode of a policy on a motion, with the DESIGN.md §9 metrics.
 
 use std::sync::Arc;
 

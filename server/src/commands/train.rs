@@ -1,4 +1,4 @@
-//! `ictrl train` and `ictrl eval`: PPO training with APS, and SPEC §9 evaluation.
+//! `ictrl train` and `ictrl eval`: PPO training with APS, and DESIGN.md §9 evaluation.
 
 use std::path::Path;
 use std::sync::Arc;

@@ -1,4 +1,4 @@
-//! The bounded residual action, the paper's core idea (SPEC §3):
+//! The bounded residual action, the paper's core idea (DESIGN.md §3):
 //! `q_des = q_ref + a`, `a = δ_g ⊙ tanh(u)` per joint group `g`, or `a = action_scale · u` when δ = ∞
 //! (the "w/o constraints" ablation). `u = 0` tracks the reference with PD alone.
 

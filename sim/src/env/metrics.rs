@@ -1,4 +1,4 @@
-//! Rollout metrics (SPEC §9), accumulated step by step and reported per motion.
+//! Rollout metrics (DESIGN.md §9), accumulated step by step and reported per motion.
 //!
 //! Decisions (ours): the style distance is the mean, over frames and keypoints (the root and every actuated
 //! joint's link origin), of the Euclidean distance between robot and reference keypoints expressed in their

@@ -1,4 +1,4 @@
-//! Domain randomization (SPEC §6), for training only; each part switchable.
+//! Domain randomization (DESIGN.md §6), for training only; each part switchable.
 //!
 //! Sensor noise is additive and uniform, drawn every step for the actor's observation (the privileged critic
 //! sees clean values). Dynamics factors are drawn once per episode: PD gains (kp and kd together, one factor

@@ -1,4 +1,4 @@
-//! Rewards, the same for every robot (SPEC §5): `r = Σ ω·exp(−λ·D)` over six tracking terms, plus the
+//! Rewards, the same for every robot (DESIGN.md §5): `r = Σ ω·exp(−λ·D)` over six tracking terms, plus the
 //! contact and termination penalties. One small function per term; weights and λ only in [`RewardConfig`].
 //!
 //! Taken literally from the paper's table, the energy term is `1e-6 · exp(−‖τ·q̇‖)`: at most 1e-6, so it
@@ -20,7 +20,7 @@ impl ExpTerm {
     }
 }
 
-/// All reward weights (SPEC §5; defaults are the paper's).
+/// All reward weights (DESIGN.md §5; defaults are the paper's).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RewardConfig {
     pub torso_pos: ExpTerm,

@@ -6,7 +6,7 @@
 //! millisecond because the shapes are shared with the [`RobotTemplate`].
 //!
 //! Decisions (ours): multibody (reduced-coordinate) joints, since impulse joints cannot hold a humanoid up
-//! (FACTS.md); force-based motors with stiffness in N·m/rad; self-collisions off (the reference motions
+//! (DESIGN.md §2); force-based motors with stiffness in N·m/rad; self-collisions off (the reference motions
 //! are kinematically valid and contacts between the robot's own links cost more than they add; the robot
 //! collides with the ground); the robot's solver settings at 120 Hz (or a policy's); bodies never sleep (a
 //! sleeping robot would ignore new PD targets, and a benchmark of sleeping robots measures nothing).
@@ -22,7 +22,7 @@ use super::template::RobotTemplate;
 use super::terrain::Terrain;
 use crate::error::{Result, SimError};
 
-/// Physics rate: 120 Hz (SPEC §3).
+/// Physics rate: 120 Hz (DESIGN.md §3).
 pub const PHYSICS_DT_S: f64 = 1.0 / 120.0;
 /// Friction coefficient of robot and ground before randomization (ours).
 pub const BASE_FRICTION: f64 = 1.0;
@@ -58,7 +58,7 @@ impl RobotState {
     }
 }
 
-/// Per-world physical parameters (the dynamics part of domain randomization, SPEC §6, sets them).
+/// Per-world physical parameters (the dynamics part of domain randomization, DESIGN.md §6, sets them).
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorldParams {
     pub terrain: Terrain,
