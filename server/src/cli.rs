@@ -315,6 +315,8 @@ pub enum BenchCommand {
         seconds: f64,
         #[command(flatten)]
         solver: SolverArgs,
+        #[arg(long, value_enum, default_value_t = MassMatrix::Sparse)]
+        mass_matrix: MassMatrix,
         #[arg(long)]
         json: bool,
     },
@@ -358,14 +360,27 @@ pub enum BenchCommand {
         /// Number of worlds.
         #[arg(long, default_value_t = 1)]
         envs: usize,
-        /// Wall-clock seconds to run.
+        /// Wall-clock seconds to run (each assembly, with `--mass-matrix compare`).
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
         #[command(flatten)]
         solver: SolverArgs,
+        #[arg(long, value_enum, default_value_t = MassMatrix::Sparse)]
+        mass_matrix: MassMatrix,
         #[arg(long)]
         json: bool,
     },
+}
+
+/// Which multibody mass-matrix assembly a physics benchmark runs (both give bit-identical physics).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MassMatrix {
+    /// Each link's contribution over its ancestors' columns only (our rapier patch; the default everywhere).
+    Sparse,
+    /// Over all columns, as released rapier 0.36.1 does.
+    Dense,
+    /// Both, alternating in one run, and their ratio.
+    Compare,
 }
 
 #[derive(Debug, Args)]

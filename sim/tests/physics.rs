@@ -119,3 +119,48 @@ fn solver_settings_are_applied_and_checked() {
     let err = RobotWorld::new(t.clone(), &state(&t), &bad).err().expect("0 substeps refused");
     assert!(err.to_string().contains("solver_iterations"), "{err}");
 }
+
+/// Our rapier patch assembles each link's share of the multibody mass matrix over its ancestors' columns
+/// only. The arithmetic of every entry is rapier's own, so a simulation must be bit-identical to one with
+/// released rapier's dense assembly: random poses, velocities and PD targets on all five robots, in the air
+/// and landing on the ground, with and without contacts.
+#[test]
+fn the_sparse_mass_matrix_assembly_simulates_bit_identically_to_the_dense_one() {
+    use ictrl_sim::physics::set_dense_mass_matrix;
+    let run = |t: &Arc<RobotTemplate>, dense: bool, seed: u64| {
+        let robot = &t.robot;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let q = random_q(robot, &mut rng);
+        let root = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 0.3 + robot.config.scale),
+            UnitQuaternion::from_euler_angles(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), 0.0),
+        );
+        let mut state = RobotState::at_rest(root, q);
+        state.qd_rad_s.iter_mut().for_each(|v| *v = rng.random_range(-2.0..2.0));
+        state.root_angvel_world = nalgebra::Vector3::new(0.5, -0.3, 0.2);
+        set_dense_mass_matrix(dense);
+        assert_eq!(ictrl_sim::physics::dense_mass_matrix(), dense);
+        let mut world = RobotWorld::new(t.clone(), &state, &WorldParams::default()).expect("world");
+        let mut trace = Vec::new();
+        for k in 0..120 {
+            if k % 10 == 0 {
+                world.set_targets(&random_q(robot, &mut rng));
+            }
+            world.step();
+            let pose = world.root_pose();
+            trace.extend(world.q().iter().chain(&world.qd()).map(|x| x.to_bits()));
+            trace.extend(pose.translation.vector.iter().chain(pose.rotation.coords.iter()).map(|x| x.to_bits()));
+        }
+        set_dense_mass_matrix(false);
+        trace
+    };
+    for t in templates() {
+        for seed in 0..2 {
+            let dense = run(&t, true, seed);
+            let sparse = run(&t, false, seed);
+            assert_eq!(dense.len(), sparse.len());
+            let first = dense.iter().zip(&sparse).position(|(a, b)| a != b);
+            assert_eq!(first, None, "{}: the assemblies differ from value {first:?} on", t.robot.name());
+        }
+    }
+}

@@ -6,7 +6,7 @@ use anyhow::{Result, bail};
 use ictrl_robots::DataDir;
 use ictrl_sim::physics::RobotTemplate;
 
-use crate::cli::SolverArgs;
+use crate::cli::{MassMatrix, SolverArgs};
 
 /// Checks the common benchmark options and loads the robot.
 fn prepare(
@@ -32,19 +32,74 @@ pub fn warn_if_debug() {
     }
 }
 
-pub fn sim(data: &DataDir, robot: &str, envs: usize, seconds: f64, solver: &SolverArgs, json: bool) -> Result<()> {
-    let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
-    let report = ictrl_sim::bench_sim(&template, envs, seconds)?;
-    if json {
-        return super::print_json(&report);
+/// Runs `bench` under the chosen mass-matrix assembly; for `Compare`, dense and sparse alternately, twice
+/// each for half the time, and returns `(assembly, rate, report)` per assembly (the last run's report).
+fn by_assembly<R>(
+    mass_matrix: MassMatrix,
+    seconds: f64,
+    mut bench: impl FnMut(f64) -> Result<R>,
+    rate: impl Fn(&R) -> f64,
+) -> Result<Vec<(&'static str, f64, R)>> {
+    let plan: &[(bool, &'static str)] = match mass_matrix {
+        MassMatrix::Sparse => &[(false, "sparse")],
+        MassMatrix::Dense => &[(true, "dense")],
+        MassMatrix::Compare => &[(true, "dense"), (false, "sparse"), (true, "dense"), (false, "sparse")],
+    };
+    let share = if plan.len() > 1 { seconds / 2.0 } else { seconds };
+    let mut out: Vec<(&'static str, f64, R)> = Vec::new();
+    for &(dense, name) in plan {
+        ictrl_sim::physics::set_dense_mass_matrix(dense);
+        let report = bench(share);
+        ictrl_sim::physics::set_dense_mass_matrix(false);
+        let report = report?;
+        let r = rate(&report);
+        match out.iter_mut().find(|(n, _, _)| *n == name) {
+            Some(entry) => *entry = (name, (entry.1 + r) / 2.0, report),
+            None => out.push((name, r, report)),
+        }
     }
-    println!(
-        "{}: {} envs on {} threads: {:.0} physics steps/s ({:.0} per core)",
-        report.robot, report.envs, report.threads, report.sim_steps_per_s, report.sim_steps_per_s_per_core
-    );
+    Ok(out)
+}
+
+/// Prints the sparse / dense ratio when both were measured.
+fn print_ratio<R>(runs: &[(&str, f64, R)], unit: &str) {
+    let get = |name: &str| runs.iter().find(|(n, _, _)| *n == name).map(|(_, r, _)| *r);
+    if let (Some(d), Some(s)) = (get("dense"), get("sparse")) {
+        println!("sparse / dense assembly: {:.2}× {unit} (measured alternately in this run)", s / d);
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn sim(
+    data: &DataDir,
+    robot: &str,
+    envs: usize,
+    seconds: f64,
+    solver: &SolverArgs,
+    mass_matrix: MassMatrix,
+    json: bool,
+) -> Result<()> {
+    let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
+    let runs = by_assembly(mass_matrix, seconds, |s| Ok(ictrl_sim::bench_sim(&template, envs, s)?), |r| r.sim_steps_per_s)?;
+    if json {
+        // One assembly: its report, as before; both: one entry each.
+        if let [(_, _, report)] = runs.as_slice() {
+            return super::print_json(report);
+        }
+        let v: Vec<_> = runs.iter().map(|(n, r, rep)| serde_json::json!({"mass_matrix": n, "sim_steps_per_s": r, "report": rep})).collect();
+        return super::print_json(&v);
+    }
+    for (name, rate, report) in &runs {
+        println!(
+            "{} ({name} mass matrix): {} envs on {} threads: {:.0} physics steps/s ({:.0} per core)",
+            report.robot, report.envs, report.threads, rate, rate / report.threads.max(1) as f64
+        );
+    }
+    print_ratio(&runs, "physics steps/s");
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn env(
     data: &DataDir,
     robot: &str,
@@ -52,20 +107,34 @@ pub fn env(
     envs: usize,
     seconds: f64,
     solver: &SolverArgs,
+    mass_matrix: MassMatrix,
     json: bool,
 ) -> Result<()> {
     let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
     let robot = template.robot.clone();
     let store = crate::references::ReferenceStore::new(Arc::new(ictrl_motions::MotionLibrary::load(&data.motions_dir())?))?;
     let track = store.get(&robot, motion)?.track.clone();
-    let report = ictrl_sim::env::bench_env(&template, track, envs, seconds)?;
+    let runs = by_assembly(
+        mass_matrix,
+        seconds,
+        |s| Ok(ictrl_sim::env::bench_env(&template, track.clone(), envs, s)?),
+        |r| r.env_steps_per_s,
+    )?;
     if json {
-        return super::print_json(&report);
+        // One assembly: its report, as before; both: one entry each.
+        if let [(_, _, report)] = runs.as_slice() {
+            return super::print_json(report);
+        }
+        let v: Vec<_> = runs.iter().map(|(n, r, rep)| serde_json::json!({"mass_matrix": n, "env_steps_per_s": r, "report": rep})).collect();
+        return super::print_json(&v);
     }
-    println!(
-        "{} on {}: {} envs on {} threads: {:.0} env steps/s ({:.0} per core), {} resets",
-        report.robot, report.motion, report.envs, report.threads, report.env_steps_per_s, report.env_steps_per_s_per_core, report.resets
-    );
+    for (name, rate, report) in &runs {
+        println!(
+            "{} on {} ({name} mass matrix): {} envs on {} threads: {:.0} env steps/s ({:.0} per core), {} resets",
+            report.robot, report.motion, report.envs, report.threads, rate, rate / report.threads.max(1) as f64, report.resets
+        );
+    }
+    print_ratio(&runs, "env steps/s");
     Ok(())
 }
 
