@@ -198,3 +198,52 @@ fn a_rollout_without_a_policy_plays_the_robot_s_library_policy() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The server's limits (docs/API.md, "Limits") hold, each with a 429 naming it, and free places are usable
+/// again: rollouts held at once, viewers of one rollout, oversize WebSocket messages.
+#[test]
+fn rollout_and_viewer_limits_are_enforced_with_a_clear_error() {
+    let s = Server::start(&[]);
+    let mut ids = Vec::new();
+    for _ in 0..64 {
+        let (code, created) = s.post("/api/rollouts", &json!({"robot": "bruce", "motion": "cmu_07_01", "policy": "zero"}));
+        assert_eq!(code, 201, "{created}");
+        ids.push(created["id"].as_str().expect("id").to_string());
+    }
+    let (code, refused) = s.post("/api/rollouts", &json!({"robot": "bruce", "motion": "cmu_07_01", "policy": "zero"}));
+    assert_eq!(code, 429, "{refused}");
+    assert_eq!(refused["error"], "too_many");
+    assert!(refused["detail"].as_str().is_some_and(|d| d.contains("64 rollouts")), "{refused}");
+    assert_eq!(s.delete(&format!("/api/rollouts/{}", ids.pop().expect("one"))), 204);
+    let (code, created) = s.post("/api/rollouts", &json!({"robot": "bruce", "motion": "cmu_07_01", "policy": "zero", "speed": 0.5}));
+    assert_eq!(code, 201, "a freed place can be used: {created}");
+    let id = created["id"].as_str().expect("id").to_string();
+
+    // 64 viewers of one rollout; the 65th upgrade is refused.
+    let mut viewers = Vec::new();
+    for _ in 0..64 {
+        let (ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{id}/ws"))).expect("a viewer");
+        viewers.push(ws);
+    }
+    // The server counts a viewer once its stream is running: wait until every one has had a frame.
+    for ws in &mut viewers {
+        assert_eq!(next_json(ws)["type"], "frame");
+    }
+    match tungstenite::connect(s.ws_url(&format!("/api/rollouts/{id}/ws"))) {
+        Err(tungstenite::Error::Http(r)) => assert_eq!(r.status().as_u16(), 429),
+        other => panic!("the 65th viewer was not refused with 429: {:?}", other.map(|_| ())),
+    }
+    // A viewer sending an oversize message is disconnected; the others keep streaming.
+    let mut rude = viewers.pop().expect("a viewer");
+    let _ = rude.send(Message::Text("x".repeat(100 * 1024).into()));
+    let closed = (0..10_000).any(|_| match rude.read() {
+        Ok(Message::Close(_)) | Err(_) => true,
+        Ok(_) => false,
+    });
+    assert!(closed, "a 100 KiB message closes the connection");
+    assert_eq!(next_json(&mut viewers[0])["type"], "frame", "the other viewers go on");
+    drop(viewers);
+    for id in ids.iter().chain([&id]) {
+        assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
+    }
+}

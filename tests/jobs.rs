@@ -265,3 +265,32 @@ fn bad_job_requests_get_documented_errors() {
     assert_eq!(code, 200, "still serving");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// At most 16 jobs are queued or running at once; the 17th is refused with 429 until one finishes or is
+/// cancelled.
+#[test]
+fn the_number_of_active_jobs_is_limited() {
+    let dir = temp_dir("job-limit");
+    let s = Server::start(&["--checkpoints", dir.to_str().expect("utf-8")]);
+    let mut ids = Vec::new();
+    for k in 0..16 {
+        let (code, created) = s.post("/api/jobs", &small_train(&format!("limit-{k}"), json!({"steps": 1_000_000})));
+        assert_eq!(code, 201, "{created}");
+        ids.push(created["id"].as_str().expect("id").to_string());
+    }
+    let (code, refused) = s.post("/api/jobs", &small_train("limit-16", json!({"steps": 1_000_000})));
+    assert_eq!(code, 429, "{refused}");
+    assert_eq!(refused["error"], "too_many");
+    assert!(refused["detail"].as_str().is_some_and(|d| d.contains("16 jobs")), "{refused}");
+    // Cancelling a queued job frees its place.
+    let last = ids.pop().expect("a job");
+    assert_eq!(s.post(&format!("/api/jobs/{last}/cancel"), &json!({})).0, 202);
+    wait_for(30, "the cancelled job to finish", || (job_state(&s, &last)["state"] == "cancelled").then_some(()));
+    let (code, created) = s.post("/api/jobs", &small_train("limit-17", json!({"steps": 1_000_000})));
+    assert_eq!(code, 201, "{created}");
+    ids.push(created["id"].as_str().expect("id").to_string());
+    for id in ids.iter().rev() {
+        assert_eq!(s.post(&format!("/api/jobs/{id}/cancel"), &json!({})).0, 202);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

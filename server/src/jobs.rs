@@ -337,6 +337,12 @@ impl Jobs {
 
     /// Validates `spec` and starts the job's thread.
     pub fn start(&self, state: &AppState, spec: JobSpec) -> ApiResult<Arc<Job>> {
+        let active = lock(&self.jobs).values().filter(|j| j.status().state.is_active()).count();
+        if active >= crate::api::MAX_ACTIVE_JOBS {
+            return Err(AppError::TooMany(format!(
+                "{active} jobs are queued or running, the most the server takes at once: wait for one, or cancel one"
+            )));
+        }
         let id = state.new_id("j");
         let (kind, motions, run_dir) = match &spec {
             JobSpec::Train(t) => {

@@ -13,6 +13,8 @@ pub enum AppError {
     NotFound(String),
     Conflict(String),
     TooLarge(String),
+    /// A limit of the server (docs/API.md, "Limits") is reached: 429.
+    TooMany(String),
     Internal(anyhow::Error),
 }
 
@@ -29,9 +31,11 @@ impl AppError {
 impl std::fmt::Display for AppError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            AppError::BadRequest(d) | AppError::NotFound(d) | AppError::Conflict(d) | AppError::TooLarge(d) => {
-                f.write_str(d)
-            }
+            AppError::BadRequest(d)
+            | AppError::NotFound(d)
+            | AppError::Conflict(d)
+            | AppError::TooLarge(d)
+            | AppError::TooMany(d) => f.write_str(d),
             AppError::Internal(e) => write!(f, "{e:#}"),
         }
     }
@@ -46,6 +50,7 @@ impl IntoResponse for AppError {
             AppError::NotFound(d) => (StatusCode::NOT_FOUND, "not_found", d),
             AppError::Conflict(d) => (StatusCode::CONFLICT, "conflict", d),
             AppError::TooLarge(d) => (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large", d),
+            AppError::TooMany(d) => (StatusCode::TOO_MANY_REQUESTS, "too_many", d),
             AppError::Internal(e) => {
                 tracing::error!("internal error: {e:#}");
                 (StatusCode::INTERNAL_SERVER_ERROR, "internal", "internal server error".to_string())

@@ -19,8 +19,16 @@ pub mod state;
 
 pub use state::{AppState, ServerConfig};
 
-/// Largest accepted request body (bytes).
+/// Largest accepted request body (bytes); larger is 413.
 pub const MAX_BODY_BYTES: usize = 64 * 1024;
+/// Rollout sessions the server keeps at once (each has a thread and an environment); more is 429.
+pub const MAX_ROLLOUTS: usize = 64;
+/// WebSocket viewers of one rollout at once; more is 429.
+pub const MAX_VIEWERS_PER_ROLLOUT: usize = 64;
+/// Largest WebSocket message or frame a viewer may send (bytes); a larger one closes the connection.
+pub const MAX_WS_MESSAGE_BYTES: usize = 64 * 1024;
+/// Jobs queued or running at once; more is 429 (finished jobs do not count).
+pub const MAX_ACTIVE_JOBS: usize = 16;
 
 #[derive(OpenApi)]
 #[openapi(

@@ -49,6 +49,7 @@ pub async fn rollouts_create(State(state): State<AppState>, ApiJson(mut spec): A
     let robot = entry.robot.clone();
     let template = entry.template.clone();
     let policy = crate::api::checkpoints::policy_for(&state, &spec.policy, &robot)?;
+    check_rollout_room(&state)?;
     let id = state.new_id("r");
     let st = state.clone();
     let spec2 = spec.clone();
@@ -71,13 +72,27 @@ pub async fn rollouts_create(State(state): State<AppState>, ApiJson(mut spec): A
     .await
     .map_err(|e| AppError::Internal(e.into()))??;
     let id = session.id.clone();
-    state
-        .inner
-        .sessions
-        .lock()
-        .map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?
-        .insert(id.clone(), session);
+    let mut sessions = state.inner.sessions.lock().map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?;
+    if sessions.len() >= crate::api::MAX_ROLLOUTS {
+        // Another request filled the last place meanwhile.
+        session.send(Command::Stop);
+        return Err(too_many_rollouts());
+    }
+    sessions.insert(id.clone(), session);
     Ok((StatusCode::CREATED, Json(json!({ "id": id }))))
+}
+
+fn too_many_rollouts() -> AppError {
+    AppError::TooMany(format!(
+        "{} rollouts exist, the most the server keeps at once: delete some (DELETE /api/rollouts/{{id}})",
+        crate::api::MAX_ROLLOUTS
+    ))
+}
+
+/// Refuses a new rollout when the server holds its maximum.
+fn check_rollout_room(state: &AppState) -> ApiResult<()> {
+    let n = state.inner.sessions.lock().map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?.len();
+    if n >= crate::api::MAX_ROLLOUTS { Err(too_many_rollouts()) } else { Ok(()) }
 }
 
 /// All rollout sessions.
@@ -115,6 +130,15 @@ pub async fn rollouts_delete(State(state): State<AppState>, Path(id): Path<Strin
 #[utoipa::path(get, path = "/api/rollouts/{id}/ws", params(("id" = String, Path)), responses((status = 101), (status = 404)))]
 pub async fn rollouts_ws(State(state): State<AppState>, Path(id): Path<String>, ws: WebSocketUpgrade) -> ApiResult<impl IntoResponse> {
     let session = state.session(&id)?;
+    let viewers = session.frames_tx.receiver_count();
+    if viewers >= crate::api::MAX_VIEWERS_PER_ROLLOUT {
+        return Err(AppError::TooMany(format!(
+            "rollout '{id}' has {viewers} viewers, the most it serves at once"
+        )));
+    }
+    let ws = ws
+        .max_message_size(crate::api::MAX_WS_MESSAGE_BYTES)
+        .max_frame_size(crate::api::MAX_WS_MESSAGE_BYTES);
     Ok(ws.on_upgrade(move |socket| watch(socket, session)))
 }
 
