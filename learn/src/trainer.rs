@@ -256,13 +256,15 @@ pub fn train(
         }
         state.elapsed_s = elapsed_before + start.elapsed().as_secs_f64();
         let mut log = iteration_log(&state, &stats, &envs, lr, start.elapsed().as_secs_f64(), first_step);
+        // The log line first, then the checkpoint: a crash between the two leaves a line past the latest
+        // checkpoint, which a resume drops and logs again; the other order would lose the line for good.
+        append_metrics(out_dir, &log)?;
         if state.iteration % run_config.checkpoint_every == 0 || stats.cancelled {
             let dir = save(out_dir, &run_config, &ppo, &envs, &mut state, &joints)?;
             saved_iteration = Some(state.iteration);
             checkpoint_dir = Some(dir.clone());
             log.checkpoint = Some(dir);
         }
-        append_metrics(out_dir, &log)?;
         progress(&log);
         last_log = Some(log);
         if stats.cancelled {
@@ -409,7 +411,9 @@ fn append_metrics(out_dir: &Path, log: &IterationLog) -> Result<()> {
         .append(true)
         .open(&path)
         .map_err(LearnError::io(format!("opening {}", path.display())))?;
-    writeln!(f, "{text}").map_err(LearnError::io(format!("writing {}", path.display())))
+    // One write call per line, so a process killed mid-append leaves whole lines (at most the last one torn,
+    // without a newline, which a resume drops).
+    f.write_all(format!("{text}\n").as_bytes()).map_err(LearnError::io(format!("writing {}", path.display())))
 }
 
 /// Drops metrics lines of iterations after `iteration` (logged by a call that crashed before its next

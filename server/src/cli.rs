@@ -207,6 +207,9 @@ pub struct TrainArgs {
     /// Complete checkpoints kept in the run directory (default 2).
     #[arg(long)]
     pub keep_checkpoints: Option<usize>,
+    /// Write a checkpoint every this many iterations (default 10; also at the end and on Ctrl-C).
+    #[arg(long)]
+    pub checkpoint_every: Option<u64>,
     /// Parallel environments (default from the PPO config).
     #[arg(long)]
     pub envs: Option<usize>,

@@ -93,7 +93,7 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
         desired_kl: args.desired_kl,
         ref_noise_deg: args.ref_noise_deg,
         end_on_root_deviation: args.end_on_root_deviation.then_some(true),
-        checkpoint_every: None,
+        checkpoint_every: args.checkpoint_every,
         keep_checkpoints: args.keep_checkpoints,
         data_dir: Some(data.root().to_path_buf()),
     }
