@@ -61,6 +61,16 @@ fn by_assembly<R>(
     Ok(out)
 }
 
+/// The JSON of [`by_assembly`]'s runs: one assembly's report as it is; both, one entry each with its rate.
+fn print_runs_json<R: serde::Serialize>(runs: &[(&str, f64, R)], rate_key: &str) -> Result<()> {
+    if let [(_, _, report)] = runs {
+        return super::print_json(report);
+    }
+    let v: Vec<_> =
+        runs.iter().map(|(n, r, rep)| serde_json::json!({"mass_matrix": n, rate_key: r, "report": rep})).collect();
+    super::print_json(&v)
+}
+
 /// Prints the sparse / dense ratio when both were measured.
 fn print_ratio<R>(runs: &[(&str, f64, R)], unit: &str) {
     let get = |name: &str| runs.iter().find(|(n, _, _)| *n == name).map(|(_, r, _)| *r);
@@ -82,12 +92,7 @@ pub fn sim(
     let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
     let runs = by_assembly(mass_matrix, seconds, |s| Ok(ictrl_sim::bench_sim(&template, envs, s)?), |r| r.sim_steps_per_s)?;
     if json {
-        // One assembly: its report, as before; both: one entry each.
-        if let [(_, _, report)] = runs.as_slice() {
-            return super::print_json(report);
-        }
-        let v: Vec<_> = runs.iter().map(|(n, r, rep)| serde_json::json!({"mass_matrix": n, "sim_steps_per_s": r, "report": rep})).collect();
-        return super::print_json(&v);
+        return print_runs_json(&runs, "sim_steps_per_s");
     }
     for (name, rate, report) in &runs {
         println!(
@@ -121,12 +126,7 @@ pub fn env(
         |r| r.env_steps_per_s,
     )?;
     if json {
-        // One assembly: its report, as before; both: one entry each.
-        if let [(_, _, report)] = runs.as_slice() {
-            return super::print_json(report);
-        }
-        let v: Vec<_> = runs.iter().map(|(n, r, rep)| serde_json::json!({"mass_matrix": n, "env_steps_per_s": r, "report": rep})).collect();
-        return super::print_json(&v);
+        return print_runs_json(&runs, "env_steps_per_s");
     }
     for (name, rate, report) in &runs {
         println!(
