@@ -413,14 +413,14 @@ pub fn export(from: &Path, out_dir: &Path) -> Result<PathBuf> {
             copy(&ckpt.join(POLICY_DIR).join(file), &policy.join(file))?;
         }
         copy(&ckpt.join(CONFIG_FILE), &stage.join(CONFIG_FILE))?;
-        if run_dir.join(crate::trainer::METRICS_FILE).is_file() {
+        if run_dir.join(crate::metrics::METRICS_FILE).is_file() {
             // The lines of the run up to this checkpoint (a run goes on after the checkpoint it ships).
-            let lines: Vec<serde_json::Value> = crate::trainer::read_metrics(&run_dir)?
+            let lines: Vec<serde_json::Value> = crate::metrics::read_metrics(&run_dir)?
                 .into_iter()
                 .filter(|l| l.iteration <= iteration)
                 .map(|l| serde_json::to_value(l).map_err(|e| LearnError::Invalid(e.to_string())))
                 .collect::<Result<_>>()?;
-            let path = stage.join(crate::trainer::METRICS_FILE);
+            let path = stage.join(crate::metrics::METRICS_FILE);
             let mut text = String::new();
             for l in lines {
                 text.push_str(&l.to_string());

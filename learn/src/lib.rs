@@ -14,7 +14,8 @@
 //! | `checkpoint.rs` | the run directory, atomic checkpoints, resume, the inference export |
 //! | `policy.rs` | [`CheckpointPolicy`], a trained policy as an [`ictrl_sim::env::Policy`] |
 //! | `eval.rs` | evaluation of any policy over motions × episodes × noise levels (DESIGN.md §9 metrics) |
-//! | `trainer.rs` | [`train`]: the loop with budget, `metrics.jsonl`, checkpoints and cancel |
+//! | `metrics.rs` | `metrics.jsonl`: append, cut back on resume, read (a torn last line skipped) |
+//! | `trainer.rs` | [`train`]: the loop with budget, logging, checkpoints and cancel |
 //! | `bench.rs` | [`bench_policy`]: inference latency and throughput; [`bench_train`]: training throughput |
 //! | `rng.rs` | seed derivation and resumable random streams |
 //!
@@ -37,6 +38,7 @@ pub mod config;
 mod error;
 pub mod eval;
 pub mod fused;
+pub mod metrics;
 pub mod networks;
 pub mod normalizer;
 pub mod policy;
@@ -59,4 +61,5 @@ pub use normalizer::{ObsNormalizer, RewardScaler, RunningMeanStd};
 pub use policy::CheckpointPolicy;
 pub use ppo::{IterationStats, Ppo, UpdateStats};
 pub use rollout::{EpisodeRecord, RolloutEnv, StepBatch, TrainEnvs};
-pub use trainer::{IterationLog, METRICS_FILE, MetricsLine, StopReason, TrainSummary, read_metrics, train};
+pub use metrics::{METRICS_FILE, MetricsLine, read_metrics};
+pub use trainer::{IterationLog, StopReason, TrainSummary, train};

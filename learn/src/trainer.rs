@@ -23,8 +23,7 @@
 //! environment restarts the motion it was on, at that motion's current APS start frame.
 
 use std::collections::BTreeMap;
-use std::fs::{self, OpenOptions};
-use std::io::Write;
+use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -39,13 +38,11 @@ use crate::aps::{Aps, MotionPriority};
 use crate::checkpoint::{self, CHECKPOINT_FORMAT, TrainState};
 use crate::config::TrainConfig;
 use crate::error::{LearnError, Result};
+use crate::metrics::{self, MetricsLine};
 use crate::eval::check_tracks;
 use crate::ppo::{IterationStats, Ppo};
 use crate::rng::{RngState, derive_seed, stream};
 use crate::rollout::TrainEnvs;
-
-/// The metrics file in the run directory.
-pub const METRICS_FILE: &str = "metrics.jsonl";
 
 /// One iteration's log (CleanRL metric names; see [`IterationLog::metrics`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -67,16 +64,6 @@ pub struct IterationLog {
     pub aps: Vec<MotionPriority>,
     /// The checkpoint written after this iteration, if one was.
     pub checkpoint: Option<PathBuf>,
-}
-
-/// One line of `metrics.jsonl`: the log without the APS table, metrics flattened into the object.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MetricsLine {
-    pub iteration: u64,
-    pub global_step: u64,
-    pub time_s: f64,
-    #[serde(flatten)]
-    pub metrics: BTreeMap<String, f64>,
 }
 
 /// Why training stopped.
@@ -174,7 +161,7 @@ pub fn train(
         )?;
         let mut aps = Aps::from_state(ckpt.state.aps.clone(), &motions)?;
         aps.set_rsi_fraction(run_config.aps.rsi_fraction)?;
-        truncate_metrics(out_dir, ckpt.state.iteration)?;
+        metrics::truncate(out_dir, ckpt.state.iteration)?;
         (run_config, ppo, aps, ckpt.state)
     } else {
         if existing.is_some() {
@@ -185,7 +172,7 @@ pub fn train(
         }
         let run_config = TrainConfig { motions: motion_ids.clone(), ..config.clone() };
         // Lines logged by an attempt that died before its first checkpoint are not part of this run.
-        truncate_metrics(out_dir, 0)?;
+        metrics::truncate(out_dir, 0)?;
         let (actor_dim, critic_dim) = obs_dims(&run_config, dof);
         let ppo = Ppo::new(
             run_config.ppo.clone(),
@@ -396,55 +383,12 @@ fn iteration_log(
     }
 }
 
-/// Appends one line to `metrics.jsonl`.
+/// Appends the iteration's line to `metrics.jsonl`.
 fn append_metrics(out_dir: &Path, log: &IterationLog) -> Result<()> {
-    let line = MetricsLine {
-        iteration: log.iteration,
-        global_step: log.global_step,
-        time_s: log.time_s,
-        metrics: log.metrics.clone(),
-    };
-    let text = serde_json::to_string(&line).map_err(|e| LearnError::Invalid(format!("metrics line: {e}")))?;
-    let path = out_dir.join(METRICS_FILE);
-    let mut f = OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&path)
-        .map_err(LearnError::io(format!("opening {}", path.display())))?;
-    // One write call per line, so a process killed mid-append leaves whole lines (at most the last one torn,
-    // without a newline, which a resume drops).
-    f.write_all(format!("{text}\n").as_bytes()).map_err(LearnError::io(format!("writing {}", path.display())))
-}
-
-/// Drops metrics lines of iterations after `iteration` (logged by a call that crashed before its next
-/// checkpoint), so a resumed run's log has each iteration once.
-fn truncate_metrics(out_dir: &Path, iteration: u64) -> Result<()> {
-    let path = out_dir.join(METRICS_FILE);
-    let Ok(text) = fs::read_to_string(&path) else { return Ok(()) };
-    let kept: Vec<&str> = text
-        .lines()
-        .filter(|l| serde_json::from_str::<MetricsLine>(l).is_ok_and(|m| m.iteration <= iteration))
-        .collect();
-    if kept.len() == text.lines().count() {
-        return Ok(());
-    }
-    let tmp = out_dir.join(format!(".{METRICS_FILE}.tmp-{}", std::process::id()));
-    let mut body = kept.join("\n");
-    if !body.is_empty() {
-        body.push('\n');
-    }
-    fs::write(&tmp, body).map_err(LearnError::io(format!("writing {}", tmp.display())))?;
-    fs::rename(&tmp, &path).map_err(LearnError::io(format!("replacing {}", path.display())))
-}
-
-/// Reads `metrics.jsonl` of a run.
-pub fn read_metrics(run_dir: &Path) -> Result<Vec<MetricsLine>> {
-    let path = run_dir.join(METRICS_FILE);
-    let text = fs::read_to_string(&path).map_err(LearnError::io(format!("reading {}", path.display())))?;
-    text.lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| serde_json::from_str::<MetricsLine>(l).map_err(|e| checkpoint::record_error(&path, e)))
-        .collect()
+    metrics::append(
+        out_dir,
+        &MetricsLine { iteration: log.iteration, global_step: log.global_step, time_s: log.time_s, metrics: log.metrics.clone() },
+    )
 }
 
 #[cfg(test)]
