@@ -8,7 +8,6 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::checkpoint;
 use crate::error::{LearnError, Result};
 
 /// The metrics file in the run directory.
@@ -67,7 +66,10 @@ pub fn read_metrics(run_dir: &Path) -> Result<Vec<MetricsLine>> {
     complete
         .lines()
         .filter(|l| !l.trim().is_empty())
-        .map(|l| serde_json::from_str::<MetricsLine>(l).map_err(|e| checkpoint::record_error(&path, e)))
+        .map(|l| {
+            serde_json::from_str::<MetricsLine>(l)
+                .map_err(|e| LearnError::CorruptCheckpoint { path: path.clone(), detail: e.to_string() })
+        })
         .collect()
 }
 
