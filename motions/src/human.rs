@@ -14,6 +14,10 @@
 //! turned directly into a rotation about a robot axis: `Zrotation` about X, `Xrotation` about Y, `Yrotation`
 //! about Z.
 //!
+//! Other files name their axes in [`HumanMotionConfig::axes`]: the file's up and left axes (each signed) become
+//! robot Z and Y, and forward (`left × up`) robot X. The map is then a signed permutation: a channel about file
+//! axis `a` turns about robot axis `C·a` by the same angle, negated when `C·a` is a negative robot axis.
+//!
 //! A joint's local rotation is the product of its rotation channels in the listed order (`R = Rz·Ry·Rx` for
 //! CMU). Its local translation is its `OFFSET` plus any position channels. With all angles zero every joint
 //! frame is aligned with the world axes (the BVH convention), so a world orientation here is the rotation from
@@ -28,6 +32,8 @@
 
 use crate::bvh::Bvh;
 use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Metres per CMU ASF length unit, `(1 / 0.45) · 2.54 / 100` (the CMU FAQ).
 pub const CMU_UNIT_M: f64 = 0.056444;
@@ -39,7 +45,7 @@ pub const DEFAULT_TARGET_FPS: f64 = 60.0;
 pub const MAX_FRAMES: usize = 10_000_000;
 
 /// How to turn a [`Bvh`] into a [`HumanMotion`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HumanMotionConfig {
     /// Metres per file length unit (default: [`CMU_UNIT_M`] = `0.056444`).
     pub unit_m: f64,
@@ -48,6 +54,11 @@ pub struct HumanMotionConfig {
     pub skip_first_frame: bool,
     /// Output rate in frames per second (default: `Some(60.0)`); `None` keeps the file's rate.
     pub target_fps: Option<f64>,
+    /// Which file axes point up and to the subject's left (default: CMU's, Y up and X left).
+    pub axes: FileAxes,
+    /// Joints to rename, file name → name used here (default: none). The retargeter looks joints up by the
+    /// CMU names; [`crate::import`] builds this map for skeletons named otherwise.
+    pub joint_names: BTreeMap<String, String>,
 }
 
 impl Default for HumanMotionConfig {
@@ -56,7 +67,118 @@ impl Default for HumanMotionConfig {
             unit_m: CMU_UNIT_M,
             skip_first_frame: true,
             target_fps: Some(DEFAULT_TARGET_FPS),
+            axes: FileAxes::CMU,
+            joint_names: BTreeMap::new(),
         }
+    }
+}
+
+/// A file axis with a sign: `+X`, `-Z`, ... (`"x"`, `"-z"` in JSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SignedAxis {
+    #[serde(rename = "x")]
+    PosX,
+    #[serde(rename = "y")]
+    PosY,
+    #[serde(rename = "z")]
+    PosZ,
+    #[serde(rename = "-x")]
+    NegX,
+    #[serde(rename = "-y")]
+    NegY,
+    #[serde(rename = "-z")]
+    NegZ,
+}
+
+impl SignedAxis {
+    /// The axis along which `v` is longest, with its sign.
+    pub fn dominant(v: &Vector3<f64>) -> Self {
+        let i = v.iamax();
+        Self::new(i, v[i] >= 0.0)
+    }
+
+    fn new(index: usize, positive: bool) -> Self {
+        match (index, positive) {
+            (0, true) => Self::PosX,
+            (1, true) => Self::PosY,
+            (2, true) => Self::PosZ,
+            (0, false) => Self::NegX,
+            (1, false) => Self::NegY,
+            _ => Self::NegZ,
+        }
+    }
+
+    /// 0 = X, 1 = Y, 2 = Z.
+    pub fn index(self) -> usize {
+        match self {
+            Self::PosX | Self::NegX => 0,
+            Self::PosY | Self::NegY => 1,
+            Self::PosZ | Self::NegZ => 2,
+        }
+    }
+
+    /// `1.0` or `-1.0`.
+    pub fn sign(self) -> f64 {
+        match self {
+            Self::PosX | Self::PosY | Self::PosZ => 1.0,
+            _ => -1.0,
+        }
+    }
+
+    /// The unit vector.
+    pub fn vector(self) -> Vector3<f64> {
+        let mut v = Vector3::zeros();
+        v[self.index()] = self.sign();
+        v
+    }
+
+    /// Parses `x`, `+y`, `-z`, ... (case-insensitive).
+    pub fn parse(text: &str) -> Option<Self> {
+        let t = text.trim().to_ascii_lowercase();
+        let (positive, axis) = match t.strip_prefix('-') {
+            Some(rest) => (false, rest),
+            None => (true, t.strip_prefix('+').unwrap_or(&t)),
+        };
+        let index = ["x", "y", "z"].iter().position(|a| *a == axis)?;
+        Some(Self::new(index, positive))
+    }
+}
+
+impl std::fmt::Display for SignedAxis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let name = ["X", "Y", "Z"][self.index()];
+        write!(f, "{}{name}", if self.sign() > 0.0 { "+" } else { "-" })
+    }
+}
+
+/// Which file axes are the subject's up and left; forward is `left × up`. These fix the proper rotation from
+/// the file's axes to the robots' world (Z up, Y left, X forward).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileAxes {
+    pub up: SignedAxis,
+    pub left: SignedAxis,
+}
+
+impl FileAxes {
+    /// CMU (and most BVH): Y up, X to the subject's left, so the T-pose faces +Z.
+    pub const CMU: Self = Self { up: SignedAxis::PosY, left: SignedAxis::PosX };
+
+    /// Whether `up` and `left` are different axes (so they define a rotation).
+    pub fn is_valid(&self) -> bool {
+        self.up.index() != self.left.index()
+    }
+
+    /// For each file axis, the robot axis it becomes and the sign: robot[k] = sign · file[i].
+    fn robot_axes(&self) -> [(usize, f64); 3] {
+        let forward = self.left.vector().cross(&self.up.vector());
+        // Rows of the rotation: the file vector of robot X, Y and Z.
+        let rows = [forward, self.left.vector(), self.up.vector()];
+        let mut out = [(0, 1.0); 3];
+        for (i, slot) in out.iter_mut().enumerate() {
+            let k = (0..3).find(|&k| rows[k][i] != 0.0).unwrap_or(i);
+            *slot = (k, rows[k][i]);
+        }
+        out
     }
 }
 
@@ -73,6 +195,8 @@ pub enum HumanMotionError {
     InvalidTargetFps(f64),
     #[error("the length unit must be a positive, finite number of metres, got {0}")]
     InvalidUnit(f64),
+    #[error("the up axis ({up}) and the left axis ({left}) must be different axes")]
+    InvalidAxes { up: SignedAxis, left: SignedAxis },
     #[error(
         "resampling to {fps} fps would give {num_frames} frames, more than the limit of {MAX_FRAMES}"
     )]
@@ -98,12 +222,23 @@ pub struct HumanMotion {
     frames: Vec<HumanFrame>,
 }
 
-/// Robot world axis for each BVH axis (X, Y, Z): x_r = z_bvh, y_r = x_bvh, z_r = y_bvh.
+/// Robot world axis for each BVH axis (X, Y, Z) of a CMU file: x_r = z_bvh, y_r = x_bvh, z_r = y_bvh.
+#[cfg(test)]
 const ROBOT_AXIS_OF_BVH_AXIS: [usize; 3] = [1, 2, 0];
 
-/// A BVH vector (file units, BVH axes) in metres and robot axes.
+/// A BVH vector (file units, file axes) in metres and robot axes.
+fn to_robot_m(v: &Vector3<f64>, map: &[(usize, f64); 3], unit_m: f64) -> Vector3<f64> {
+    let mut r = Vector3::zeros();
+    for (i, &(k, sign)) in map.iter().enumerate() {
+        r[k] = sign * v[i];
+    }
+    r * unit_m
+}
+
+/// A CMU BVH vector in metres and robot axes.
+#[cfg(test)]
 fn bvh_to_robot_m(v: &Vector3<f64>, unit_m: f64) -> Vector3<f64> {
-    Vector3::new(v.z, v.x, v.y) * unit_m
+    to_robot_m(v, &FileAxes::CMU.robot_axes(), unit_m)
 }
 
 /// Every joint's local translation (metres) and rotation for every source frame, flat `[frame][joint]`.
@@ -114,12 +249,12 @@ struct LocalPoses {
 }
 
 impl LocalPoses {
-    fn from_bvh(bvh: &Bvh, first_frame: usize, unit_m: f64) -> Self {
+    fn from_bvh(bvh: &Bvh, first_frame: usize, unit_m: f64, map: &[(usize, f64); 3]) -> Self {
         let axes = [Vector3::x_axis(), Vector3::y_axis(), Vector3::z_axis()];
         let joints = bvh.joints();
         let offsets_m: Vec<Vector3<f64>> = joints
             .iter()
-            .map(|j| bvh_to_robot_m(&j.offset, unit_m))
+            .map(|j| to_robot_m(&j.offset, map, unit_m))
             .collect();
         let num_frames = bvh.num_frames().saturating_sub(first_frame);
         let mut translations_m = Vec::with_capacity(num_frames * joints.len());
@@ -131,12 +266,14 @@ impl LocalPoses {
                 let joint_values =
                     &values[joint.first_channel..joint.first_channel + joint.channels.len()];
                 for (&channel, &value) in joint.channels.iter().zip(joint_values) {
-                    let robot_axis = ROBOT_AXIS_OF_BVH_AXIS[channel.axis_index()];
+                    let (robot_axis, sign) = map[channel.axis_index()];
                     if channel.is_rotation() {
-                        rotation *=
-                            UnitQuaternion::from_axis_angle(&axes[robot_axis], value.to_radians());
+                        rotation *= UnitQuaternion::from_axis_angle(
+                            &axes[robot_axis],
+                            (sign * value).to_radians(),
+                        );
                     } else {
-                        translation_m[robot_axis] += value * unit_m;
+                        translation_m[robot_axis] += sign * value * unit_m;
                     }
                 }
                 translations_m.push(translation_m);
@@ -222,8 +359,12 @@ impl HumanMotion {
         if !(fps.is_finite() && fps > 0.0) {
             return Err(HumanMotionError::InvalidTargetFps(fps));
         }
+        if !config.axes.is_valid() {
+            return Err(HumanMotionError::InvalidAxes { up: config.axes.up, left: config.axes.left });
+        }
+        let map = config.axes.robot_axes();
         let first_frame = usize::from(config.skip_first_frame);
-        let local = LocalPoses::from_bvh(bvh, first_frame, config.unit_m);
+        let local = LocalPoses::from_bvh(bvh, first_frame, config.unit_m, &map);
         let num_source_frames = local.num_frames();
         if num_source_frames == 0 {
             return Err(HumanMotionError::NoFrames {
@@ -269,12 +410,16 @@ impl HumanMotion {
             frames.push(forward_kinematics(&parents, &translations_m, &rotations));
         }
 
+        let joint_names = joints
+            .iter()
+            .map(|j| config.joint_names.get(&j.name).unwrap_or(&j.name).clone())
+            .collect();
         Ok(Self {
-            joint_names: joints.iter().map(|j| j.name.clone()).collect(),
+            joint_names,
             parents,
             rest_offsets_m: joints
                 .iter()
-                .map(|j| bvh_to_robot_m(&j.offset, config.unit_m))
+                .map(|j| to_robot_m(&j.offset, &map, config.unit_m))
                 .collect(),
             fps,
             frames,

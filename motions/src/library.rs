@@ -1,8 +1,9 @@
 //! [`MotionLibrary`]: the clips listed in `manifest.json`, with lookup, filters, text search and clip loading.
 
 use crate::bvh::{Bvh, BvhError};
-use crate::human::{HumanMotion, HumanMotionConfig, HumanMotionError};
+use crate::human::{DEFAULT_TARGET_FPS, HumanMotion, HumanMotionConfig, HumanMotionError};
 use crate::manifest::MotionEntry;
+use ictrl_robots::DataDir;
 use std::io;
 use std::path::{Path, PathBuf};
 
@@ -21,7 +22,7 @@ pub enum LibraryError {
         path: PathBuf,
         source: serde_json::Error,
     },
-    #[error("motion manifest {} lists id `{id}` twice", path.display())]
+    #[error("motion manifest {} lists id `{id}` twice (or a shipped clip has that id)", path.display())]
     DuplicateId { path: PathBuf, id: String },
     #[error("unknown motion id `{id}` (the library has {available} clips)")]
     UnknownMotion { id: String, available: usize },
@@ -46,14 +47,28 @@ pub struct SearchHit<'a> {
     pub matched_words: usize,
 }
 
-/// The motion clips of one motions directory (`manifest.json` plus the BVH files it names).
+/// The motion clips of one motions directory (`manifest.json` plus the BVH files it names), and optionally the
+/// user's own clips from a second directory of the same layout (see [`crate::user`]).
 #[derive(Debug, Clone)]
 pub struct MotionLibrary {
     dir: PathBuf,
+    user_dir: Option<PathBuf>,
     /// Sorted by id.
     entries: Vec<MotionEntry>,
     /// Per entry: the sorted, de-duplicated lower-case words of its searchable text.
     search_words: Vec<Vec<String>>,
+}
+
+/// Reads one manifest; `Ok(None)` when the file does not exist.
+fn read_manifest(path: &Path) -> Result<Option<Vec<MotionEntry>>, LibraryError> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(text) => text,
+        Err(source) if source.kind() == io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => return Err(LibraryError::ManifestRead { path: path.to_path_buf(), source }),
+    };
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|source| LibraryError::ManifestInvalid { path: path.to_path_buf(), source })
 }
 
 /// Lower-case words of `text`: maximal runs of letters and digits (`normal_pace` gives `normal`, `pace`).
@@ -100,21 +115,35 @@ pub enum SelectError {
 impl MotionLibrary {
     /// Reads `motions_dir/manifest.json`. The BVH files are read only by [`MotionLibrary::load_clip`].
     pub fn load(motions_dir: &Path) -> Result<Self, LibraryError> {
+        Self::load_with_user(motions_dir, None)
+    }
+
+    /// The shipped clips of `data` and the user's clips of its user motions folder, if it names one.
+    pub fn from_data(data: &DataDir) -> Result<Self, LibraryError> {
+        Self::load_with_user(&data.motions_dir(), data.user_motions_dir())
+    }
+
+    /// Reads `motions_dir/manifest.json` and, when given, `user_dir/manifest.json` (a missing user folder or
+    /// manifest is an empty one). User clips are marked [`MotionEntry::user`]; an id in both is an error.
+    pub fn load_with_user(motions_dir: &Path, user_dir: Option<&Path>) -> Result<Self, LibraryError> {
         let path = motions_dir.join(MANIFEST_FILE_NAME);
-        let text = std::fs::read_to_string(&path).map_err(|source| match source.kind() {
-            io::ErrorKind::NotFound => LibraryError::ManifestMissing { path: path.clone() },
-            _ => LibraryError::ManifestRead {
-                path: path.clone(),
-                source,
-            },
-        })?;
-        let mut entries: Vec<MotionEntry> =
-            serde_json::from_str(&text).map_err(|source| LibraryError::ManifestInvalid {
-                path: path.clone(),
-                source,
-            })?;
+        let mut entries = read_manifest(&path)?.ok_or(LibraryError::ManifestMissing { path: path.clone() })?;
+        for e in &mut entries {
+            e.user = false;
+        }
+        if let Some(user_dir) = user_dir {
+            let user_path = user_dir.join(MANIFEST_FILE_NAME);
+            for mut e in read_manifest(&user_path)?.unwrap_or_default() {
+                e.user = true;
+                entries.push(e);
+            }
+        }
         entries.sort_by(|a, b| a.id.cmp(&b.id));
         if let Some(pair) = entries.windows(2).find(|pair| pair[0].id == pair[1].id) {
+            let path = match user_dir {
+                Some(user_dir) if pair[0].user || pair[1].user => user_dir.join(MANIFEST_FILE_NAME),
+                _ => path,
+            };
             return Err(LibraryError::DuplicateId {
                 path,
                 id: pair[0].id.clone(),
@@ -136,6 +165,7 @@ impl MotionLibrary {
             .collect();
         Ok(Self {
             dir: motions_dir.to_path_buf(),
+            user_dir: user_dir.map(Path::to_path_buf),
             entries,
             search_words,
         })
@@ -144,6 +174,11 @@ impl MotionLibrary {
     /// The motions directory this library was loaded from.
     pub fn dir(&self) -> &Path {
         &self.dir
+    }
+
+    /// The user motions folder, if the library has one (it need not exist yet).
+    pub fn user_dir(&self) -> Option<&Path> {
+        self.user_dir.as_deref()
     }
 
     /// All clips, sorted by id.
@@ -252,9 +287,29 @@ impl MotionLibrary {
         hits
     }
 
-    /// Path of the clip's BVH file (`motions_dir/<file>`).
+    /// Path of the clip's BVH file (`motions_dir/<file>`, or `user_dir/<file>` for a user's clip).
     pub fn bvh_path(&self, id: &str) -> Result<PathBuf, LibraryError> {
-        Ok(self.dir.join(&self.entry(id)?.file))
+        let entry = self.entry(id)?;
+        let dir = match (&self.user_dir, entry.user) {
+            (Some(user_dir), true) => user_dir,
+            _ => &self.dir,
+        };
+        Ok(dir.join(&entry.file))
+    }
+
+    /// How the clip's BVH becomes a [`HumanMotion`] at `target_fps` (`None`: the file's rate): its recorded
+    /// [`crate::ImportSettings`] for a user's clip, else the CMU conversion, skipping frame 0 when the manifest
+    /// marks it as the T-pose (`tpose_frame0`).
+    pub fn clip_config(&self, id: &str, target_fps: Option<f64>) -> Result<HumanMotionConfig, LibraryError> {
+        let entry = self.entry(id)?;
+        Ok(match &entry.import {
+            Some(settings) => settings.config(target_fps),
+            None => HumanMotionConfig {
+                skip_first_frame: entry.tpose_frame0,
+                target_fps,
+                ..HumanMotionConfig::default()
+            },
+        })
     }
 
     /// Reads and parses the clip's BVH file, unconverted.
@@ -273,14 +328,9 @@ impl MotionLibrary {
         Bvh::parse(&text).map_err(|source| LibraryError::Bvh { path, source })
     }
 
-    /// Loads the clip as a [`HumanMotion`] at 60 fps in metres and robot axes, skipping frame 0 when the
-    /// manifest marks it as the T-pose (`tpose_frame0`).
+    /// Loads the clip as a [`HumanMotion`] at 60 fps in metres and robot axes ([`MotionLibrary::clip_config`]).
     pub fn load_clip(&self, id: &str) -> Result<HumanMotion, LibraryError> {
-        let config = HumanMotionConfig {
-            skip_first_frame: self.entry(id)?.tpose_frame0,
-            ..HumanMotionConfig::default()
-        };
-        self.load_clip_with(id, &config)
+        self.load_clip_with(id, &self.clip_config(id, Some(DEFAULT_TARGET_FPS))?)
     }
 
     /// Loads the clip as a [`HumanMotion`] with an explicit conversion config (used as given, including

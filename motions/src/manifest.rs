@@ -6,6 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::import::ImportSettings;
+
 /// One clip of the motion library, as listed in `manifest.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MotionEntry {
@@ -35,9 +37,15 @@ pub struct MotionEntry {
     /// Whether frame 0 is the synthetic T-pose of the cgspeed conversion (default: `true`).
     #[serde(default = "default_true")]
     pub tpose_frame0: bool,
-    /// Summary kinematics of the root, computed by the data's curator.
+    /// Summary kinematics of the root, computed by the data's curator (for a user's clip, when it was added).
     #[serde(default)]
     pub stats: Option<MotionStats>,
+    /// Added by the user: the clip lives in the user motions folder and may be deleted.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub user: bool,
+    /// How to read a file that is not a cgspeed CMU conversion (set for a user's clip, see [`crate::import`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub import: Option<ImportSettings>,
 }
 
 fn default_true() -> bool {

@@ -15,6 +15,8 @@ pub const DATA_ENV: &str = "ICTRL_DATA";
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DataDir {
     root: PathBuf,
+    /// The user's own motions (see the motions crate's `user` module); not part of the shipped data.
+    user_motions: Option<PathBuf>,
 }
 
 impl DataDir {
@@ -63,7 +65,7 @@ impl DataDir {
             return Err(format!("missing {}", missing.join(" and ")));
         }
         let root = dir.canonicalize().map_err(|e| e.to_string())?;
-        Ok(Self { root })
+        Ok(Self { root, user_motions: None })
     }
 
     /// The data directory itself.
@@ -79,5 +81,16 @@ impl DataDir {
     /// `motions/` inside the data directory.
     pub fn motions_dir(&self) -> PathBuf {
         self.root.join("motions")
+    }
+
+    /// The same data with the user's motions folder `dir` (which need not exist yet).
+    pub fn with_user_motions(mut self, dir: Option<PathBuf>) -> Self {
+        self.user_motions = dir;
+        self
+    }
+
+    /// The user's motions folder, if one was given.
+    pub fn user_motions_dir(&self) -> Option<&Path> {
+        self.user_motions.as_deref()
     }
 }

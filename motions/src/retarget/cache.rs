@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::bvh::Bvh;
-use crate::human::{CMU_UNIT_M, DEFAULT_TARGET_FPS, HumanMotion, HumanMotionConfig};
+use crate::human::{CMU_UNIT_M, DEFAULT_TARGET_FPS, HumanMotion};
 use crate::library::{LibraryError, MotionLibrary};
 use crate::retarget::error::{Result, RetargetError};
 use crate::retarget::quality::RetargetReport;
@@ -182,17 +182,19 @@ pub fn load_or_retarget_traced(
     })?;
     let urdf_bytes =
         std::fs::read(&robot.model.urdf_path).map_err(io_err(&robot.model.urdf_path))?;
-    let conversion = HumanMotionConfig {
-        skip_first_frame: entry.tpose_frame0,
-        ..HumanMotionConfig::default()
-    };
+    let conversion = library.clip_config(clip_id, Some(DEFAULT_TARGET_FPS))?;
 
     let mut hasher = Sha256::new();
     let config_json = serde_json::to_string(&robot.config)?;
-    let conversion_text = format!(
+    let mut conversion_text = format!(
         "unit {CMU_UNIT_M} skip {} fps {DEFAULT_TARGET_FPS} {:?}",
         conversion.skip_first_frame, conversion.target_fps
     );
+    // Shipped clips keep the key they always had; a user's clip adds how its file is read.
+    if let Some(settings) = &entry.import {
+        conversion_text.push_str(" import ");
+        conversion_text.push_str(&serde_json::to_string(settings)?);
+    }
     for part in [
         FORMAT.as_bytes(),
         robot.name().as_bytes(),

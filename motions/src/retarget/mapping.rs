@@ -258,8 +258,16 @@ impl RetargetMap {
         let rest_h = rest_positions(human);
         let rest_point = |i: usize| (rest_poses[points[i].link] * points[i].offset).coords;
         let req = |name: &str| point(name).ok_or_else(|| bad(format!("points.{name} is missing")));
-        let bone =
-            |name: &str| -> Result<f64> { Ok(human.rest_offsets_m()[human_joint(name)?].norm()) };
+        // Length from `parent` to `name` in the rest pose: the joint's offset when `parent` is its parent (CMU),
+        // else the distance (a skeleton with twist joints between them).
+        let bone = |name: &str, parent: &str| -> Result<f64> {
+            let (j, p) = (human_joint(name)?, human_joint(parent)?);
+            Ok(if human.parents()[j] == Some(p) {
+                human.rest_offsets_m()[j].norm()
+            } else {
+                (rest_h[j] - rest_h[p]).norm()
+            })
+        };
         let mut effectors = Vec::new();
         for (hand, elbow, shoulder) in [
             ("LeftHand", "LeftForeArm", "LeftArm"),
@@ -268,7 +276,7 @@ impl RetargetMap {
             let (ph, pe, ps) = (req(hand)?, req(elbow)?, req(shoulder)?);
             let robot_len =
                 (rest_point(pe) - rest_point(ps)).norm() + (rest_point(ph) - rest_point(pe)).norm();
-            let human_len = bone(elbow)? + bone(hand)?;
+            let human_len = bone(elbow, shoulder)? + bone(hand, elbow)?;
             if !(robot_len > 1e-6 && human_len > 1e-6) {
                 return Err(bad(format!("the arm ending at {hand} has zero length")));
             }
@@ -294,7 +302,7 @@ impl RetargetMap {
         .enumerate()
         {
             let pf = req(foot)?;
-            let leg = bone(knee)? + bone(foot)?;
+            let leg = bone(knee, hip)? + bone(foot, knee)?;
             let standing_h =
                 rest_h[human_joint(hip)?] - rest_h[hips_h] - Vector3::new(0.0, 0.0, leg);
             let robot_rel = rest_point(pf) - root_rest;
