@@ -247,3 +247,103 @@ fn rollout_and_viewer_limits_are_enforced_with_a_clear_error() {
         assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
     }
 }
+
+/// A CMU clip with the joints named as Mixamo does (`mixamorig:` prefix, three spine joints).
+fn as_mixamo(cmu_bvh: &str) -> String {
+    let rename = |name: &str| -> String {
+        let new = match name {
+            "LowerBack" => "Spine",
+            "Spine" => "Spine1",
+            "Spine1" => "Spine2",
+            other => other,
+        };
+        format!("mixamorig:{new}")
+    };
+    cmu_bvh
+        .lines()
+        .map(|line| {
+            let trimmed = line.trim_start();
+            let indent = &line[..line.len() - trimmed.len()];
+            match trimmed.split_once(' ') {
+                Some((kind @ ("ROOT" | "JOINT"), name)) => format!("{indent}{kind} {}", rename(name.trim())),
+                _ => line.to_string(),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Adding a user's BVH through the API: detected, listed, retargeted with a report, played, refused when bad,
+/// kept across a restart, deleted (shipped clips cannot be).
+#[test]
+fn a_user_motion_is_added_played_kept_across_a_restart_and_deleted() {
+    let dir = temp_dir("user-motions");
+    let folder = dir.to_str().expect("utf-8").to_string();
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/motions/cmu/07_01.bvh");
+    let data = std::env::var_os("ICTRL_DATA").map(std::path::PathBuf::from);
+    let shipped = data.map(|d| d.join("motions/cmu/07_01.bvh")).unwrap_or(shipped);
+    let text = as_mixamo(&std::fs::read_to_string(&shipped).expect("shipped clip"));
+    let mut s = Server::start(&["--user-motions", &folder]);
+
+    let (code, added) = s.post_bytes("/api/motions?file_name=My%20Walk.bvh&category=walk&text=from%20Mixamo", text.as_bytes());
+    assert_eq!(code, 201, "{added}");
+    assert_eq!(added["motion"]["id"], "user_my_walk");
+    assert_eq!(added["motion"]["user"], true);
+    assert_eq!(added["import"]["settings"]["naming"], "mixamo", "{added}");
+    assert_eq!(added["import"]["settings"]["skip_first_frame"], true, "{added}");
+    let (_, mine) = s.get("/api/motions?user=true");
+    assert_eq!(mine.as_array().map(Vec::len), Some(1), "{mine}");
+    let (_, all) = s.get("/api/motions");
+    assert_eq!(all.as_array().map(Vec::len), Some(40));
+    let (_, found) = s.get("/api/motions?search=mixamo");
+    assert_eq!(found[0]["id"], "user_my_walk", "{found}");
+
+    let (code, report) = s.get("/api/references/h1/user_my_walk/report");
+    assert_eq!(code, 200, "{report}");
+    let limb = report["report"]["limb_error_mean_deg"].as_f64().expect("limb error");
+    let (_, original) = s.get("/api/references/h1/cmu_07_01/report");
+    let original_limb = original["report"]["limb_error_mean_deg"].as_f64().expect("limb error");
+    assert!((limb - original_limb).abs() < 1.0, "renamed clip {limb}° against the original's {original_limb}°");
+    assert_eq!(report["report"]["joint_limit_violations"], 0);
+
+    // It plays like any clip.
+    let (code, created) = s.post("/api/rollouts", &json!({"robot": "bruce", "motion": "user_my_walk", "policy": "zero", "speed": 8.0}));
+    assert_eq!(code, 201, "{created}");
+    let id = created["id"].as_str().expect("id").to_string();
+    let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{id}/ws"))).expect("connect");
+    let first = next_json(&mut ws);
+    assert_eq!(first["type"], "frame", "{first}");
+    drop(ws);
+    assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
+
+    // Refusals name the problem and change nothing.
+    let cut: String = text.lines().take(30).collect::<Vec<_>>().join("\n");
+    let (code, refused) = s.post_bytes("/api/motions?file_name=cut.bvh", cut.as_bytes());
+    assert_eq!(code, 422, "{refused}");
+    assert!(refused["detail"].as_str().is_some_and(|d| d.starts_with("cut.bvh: BVH line 31:")), "{refused}");
+    let (code, refused) = s.post_bytes("/api/motions?file_name=x.bvh&up=w", text.as_bytes());
+    assert_eq!(code, 400, "{refused}");
+    let (code, refused) = s.post_bytes("/api/motions?file_name=k.bvh", text.replace("mixamorig:Head", "Kopf").as_bytes());
+    assert_eq!(code, 422, "{refused}");
+    assert!(refused["detail"].as_str().is_some_and(|d| d.contains("Head") && d.contains("Kopf")), "{refused}");
+    assert_eq!(s.post_oversize("/api/motions?file_name=big.bvh", 32 * 1024 * 1024 + 1), 413);
+    let (code, refused) = s.delete_json("/api/motions/cmu_07_01");
+    assert_eq!(code, 403, "{refused}");
+    assert_eq!(s.get("/api/motions").1.as_array().map(Vec::len), Some(40));
+
+    // A restart keeps it; then it is deleted.
+    assert!(s.terminate().success());
+    let s = Server::start(&["--user-motions", &folder]);
+    let (code, entry) = s.get("/api/motions/user_my_walk");
+    assert_eq!(code, 200, "{entry}");
+    assert_eq!(entry["import"]["naming"], "mixamo", "{entry}");
+    let (code, human) = s.get("/api/motions/user_my_walk/human?fps=30");
+    assert_eq!(code, 200);
+    assert!(human["joints"].as_array().is_some_and(|j| j.iter().any(|n| n == "Spine1")), "CMU names after import");
+    let (code, _) = s.delete_json("/api/motions/user_my_walk");
+    assert_eq!(code, 200);
+    assert_eq!(s.get("/api/motions/user_my_walk").0, 404);
+    assert_eq!(s.delete_json("/api/motions/user_my_walk").0, 404);
+    assert_eq!(s.get("/api/motions").1.as_array().map(Vec::len), Some(39));
+    let _ = std::fs::remove_dir_all(&dir);
+}

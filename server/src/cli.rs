@@ -12,6 +12,10 @@ pub struct Cli {
     /// Data directory with robots/ and motions/ (default: $ICTRL_DATA, else ../shared).
     #[arg(long, global = true, value_name = "DIR")]
     pub data: Option<PathBuf>,
+    /// Folder of your own motions, added with `ictrl motions add` or in the browser (default:
+    /// $ICTRL_USER_MOTIONS, else $XDG_DATA_HOME/ictrl/motions, else ~/.local/share/ictrl/motions).
+    #[arg(long, global = true, value_name = "DIR")]
+    pub user_motions: Option<PathBuf>,
     #[command(subcommand)]
     pub command: Option<Command>,
 }
@@ -26,16 +30,8 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// List the motion library, optionally searched by text and filtered by category.
-    Motions {
-        /// Words to look for in the descriptions (ranked by matched words).
-        #[arg(long)]
-        search: Option<String>,
-        #[arg(long)]
-        category: Option<String>,
-        #[arg(long)]
-        json: bool,
-    },
+    /// List the motion library (searched by text, filtered by category), or add and remove your own clips.
+    Motions(MotionsArgs),
     /// Retarget a clip onto a robot and report its quality.
     Retarget {
         #[arg(long)]
@@ -79,6 +75,57 @@ pub enum Command {
     /// Benchmarks (figures printed, never asserted).
     #[command(subcommand)]
     Bench(BenchCommand),
+}
+
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct MotionsArgs {
+    #[command(subcommand)]
+    pub action: Option<MotionsAction>,
+    /// Words to look for in the descriptions (ranked by matched words).
+    #[arg(long)]
+    pub search: Option<String>,
+    #[arg(long)]
+    pub category: Option<String>,
+    /// Only your own clips.
+    #[arg(long)]
+    pub user: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum MotionsAction {
+    /// Add a BVH file to your motions (naming, up axis, unit and T-pose frame detected), then retarget it onto
+    /// every robot and report the quality.
+    Add {
+        /// The BVH file.
+        file: PathBuf,
+        /// A description, searched like the shipped clips' texts.
+        #[arg(long)]
+        text: Option<String>,
+        /// Category, e.g. walk, run, dance (default: user).
+        #[arg(long)]
+        category: Option<String>,
+        /// Metres per file length unit, instead of the detected one (e.g. 0.01 for centimetres).
+        #[arg(long)]
+        unit_m: Option<f64>,
+        /// The file's up axis, instead of the detected one: x, y, z, -x, -y or -z.
+        #[arg(long)]
+        up: Option<String>,
+        /// Whether frame 0 is a T-pose to drop, instead of detecting it.
+        #[arg(long)]
+        skip_first_frame: Option<bool>,
+        /// Add it without retargeting now (it is retargeted on first use).
+        #[arg(long)]
+        no_retarget: bool,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Remove one of your own clips (shipped clips cannot be removed).
+    Remove {
+        id: String,
+    },
 }
 
 #[derive(Debug, Args, Clone)]

@@ -8,6 +8,9 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
+/// Servers started by this test process (for their own folder names).
+static SERVERS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 /// A running server, stopped on drop.
 pub struct Server {
     child: Child,
@@ -15,10 +18,21 @@ pub struct Server {
 }
 
 impl Server {
-    /// Starts `ictrl serve --addr 127.0.0.1:0` and waits for its "listening" line.
+    /// Starts `ictrl serve --addr 127.0.0.1:0` and waits for its "listening" line. Unless `extra` names
+    /// `--user-motions`, the server gets an empty user motions folder of its own (never the developer's).
     pub fn start(extra: &[&str]) -> Self {
+        let own_user_motions = std::env::temp_dir().join(format!(
+            "ictrl-test-user-motions-{}-{}",
+            std::process::id(),
+            SERVERS.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+        ));
+        let mut user_motions: Vec<&str> = Vec::new();
+        if !extra.contains(&"--user-motions") {
+            user_motions = vec!["--user-motions", own_user_motions.to_str().expect("utf-8 temp dir")];
+        }
         let mut child = Command::new(env!("CARGO_BIN_EXE_ictrl"))
             .args(["serve", "--addr", "127.0.0.1:0"])
+            .args(&user_motions)
             .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -60,6 +74,11 @@ impl Server {
         response(ureq::post(&format!("{}{path}", self.url)).send_json(body.clone()))
     }
 
+    /// POSTs raw bytes as `application/octet-stream`.
+    pub fn post_bytes(&self, path: &str, body: &[u8]) -> (u16, Value) {
+        response(ureq::post(&format!("{}{path}", self.url)).set("Content-Type", "application/octet-stream").send_bytes(body))
+    }
+
     pub fn post_raw(&self, path: &str, body: &str) -> (u16, Value) {
         response(ureq::post(&format!("{}{path}", self.url)).set("Content-Type", "application/json").send_string(body))
     }
@@ -70,6 +89,11 @@ impl Server {
             Err(ureq::Error::Status(code, _)) => code,
             Err(e) => panic!("request failed: {e}"),
         }
+    }
+
+    /// DELETE with the JSON reply.
+    pub fn delete_json(&self, path: &str) -> (u16, Value) {
+        response(ureq::delete(&format!("{}{path}", self.url)).call())
     }
 
     /// POSTs `len` bytes of body over a raw connection and returns the status of the reply. The server may

@@ -12,6 +12,10 @@ pub enum AppError {
     BadRequest(String),
     NotFound(String),
     Conflict(String),
+    /// The request names something that may not be changed (a shipped clip): 403.
+    Forbidden(String),
+    /// Well-formed but unusable content (a BVH file that cannot be read as a human motion): 422.
+    Unprocessable(String),
     TooLarge(String),
     /// A limit of the server (docs/API.md, "Limits") is reached: 429.
     TooMany(String),
@@ -34,6 +38,8 @@ impl std::fmt::Display for AppError {
             AppError::BadRequest(d)
             | AppError::NotFound(d)
             | AppError::Conflict(d)
+            | AppError::Forbidden(d)
+            | AppError::Unprocessable(d)
             | AppError::TooLarge(d)
             | AppError::TooMany(d) => f.write_str(d),
             AppError::Internal(e) => write!(f, "{e:#}"),
@@ -49,6 +55,8 @@ impl IntoResponse for AppError {
             AppError::BadRequest(d) => (StatusCode::BAD_REQUEST, "bad_request", d),
             AppError::NotFound(d) => (StatusCode::NOT_FOUND, "not_found", d),
             AppError::Conflict(d) => (StatusCode::CONFLICT, "conflict", d),
+            AppError::Forbidden(d) => (StatusCode::FORBIDDEN, "forbidden", d),
+            AppError::Unprocessable(d) => (StatusCode::UNPROCESSABLE_ENTITY, "unprocessable", d),
             AppError::TooLarge(d) => (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large", d),
             AppError::TooMany(d) => (StatusCode::TOO_MANY_REQUESTS, "too_many", d),
             AppError::Internal(e) => {

@@ -19,7 +19,8 @@ pub mod state;
 
 pub use state::{AppState, ServerConfig};
 
-/// Largest accepted request body (bytes); larger is 413.
+/// Largest accepted request body (bytes); larger is 413. `POST /api/motions` takes a BVH file of up to
+/// `ictrl_motions::user::MAX_BVH_BYTES`.
 pub const MAX_BODY_BYTES: usize = 64 * 1024;
 /// Rollout sessions the server keeps at once (each has a thread and an environment); more is 429.
 pub const MAX_ROLLOUTS: usize = 64;
@@ -36,6 +37,7 @@ pub const MAX_ACTIVE_JOBS: usize = 16;
     paths(
         robots::robots_list, robots::robots_get, robots::robots_file,
         motions::motions_list, motions::motions_get, motions::motions_human, motions::references_get,
+        motions::references_report, motions::motions_add, motions::motions_delete,
         rollouts::rollouts_create, rollouts::rollouts_list, rollouts::rollouts_get, rollouts::rollouts_delete,
         rollouts::rollouts_ws, rollouts::rollouts_recording,
         checkpoints::checkpoints_list, checkpoints::checkpoints_get, checkpoints::checkpoints_delete,

@@ -40,6 +40,8 @@ pub struct Inner {
     pub references: ReferenceStore,
     pub sessions: Mutex<HashMap<String, Arc<Session>>>,
     pub jobs: Jobs,
+    /// Held while a user clip is added or removed (one change to the user motions folder at a time).
+    pub user_motions: Mutex<()>,
     next_id: AtomicU64,
 }
 
@@ -58,7 +60,7 @@ impl AppState {
             let template = Arc::new(RobotTemplate::new(robot.clone())?);
             robots.insert(name.to_string(), RobotEntry { robot, template });
         }
-        let library = Arc::new(MotionLibrary::load(&config.data.motions_dir())?);
+        let library = Arc::new(MotionLibrary::from_data(&config.data)?);
         let references = ReferenceStore::new(library)?;
         std::fs::create_dir_all(&config.recordings_dir)
             .with_context(|| format!("creating {}", config.recordings_dir.display()))?;
@@ -69,6 +71,7 @@ impl AppState {
                 references,
                 sessions: Mutex::new(HashMap::new()),
                 jobs: Jobs::default(),
+                user_motions: Mutex::new(()),
                 next_id: AtomicU64::new(1),
             }),
         })
@@ -84,7 +87,8 @@ impl AppState {
         })
     }
 
-    pub fn library(&self) -> &MotionLibrary {
+    /// The motion library as it is now (shipped and user clips).
+    pub fn library(&self) -> Arc<MotionLibrary> {
         self.inner.references.library()
     }
 

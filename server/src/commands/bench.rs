@@ -117,7 +117,7 @@ pub fn env(
 ) -> Result<()> {
     let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
     let robot = template.robot.clone();
-    let store = crate::references::ReferenceStore::new(Arc::new(ictrl_motions::MotionLibrary::load(&data.motions_dir())?))?;
+    let store = crate::references::ReferenceStore::new(Arc::new(ictrl_motions::MotionLibrary::from_data(data)?))?;
     let track = store.get(&robot, motion)?.track.clone();
     let runs = by_assembly(
         mass_matrix,

@@ -16,12 +16,15 @@ mod stand;
 mod train;
 
 pub fn run(cli: Cli) -> Result<()> {
-    let data = || DataDir::resolve(cli.data.as_deref()).context("finding the data directory");
+    let user_motions = cli.user_motions.clone().or_else(ictrl_motions::user::default_user_motions_dir);
+    let data = || {
+        DataDir::resolve(cli.data.as_deref())
+            .context("finding the data directory")
+            .map(|d| d.with_user_motions(user_motions.clone()))
+    };
     match cli.command {
         Some(Command::Robots { json }) => robots::run(&data()?, json),
-        Some(Command::Motions { search, category, json }) => {
-            motions::run(&data()?, search.as_deref(), category.as_deref(), json)
-        }
+        Some(Command::Motions(args)) => motions::run(&data()?, &args),
         Some(Command::Stand(args)) => stand::run(&data()?, &args),
         Some(Command::Retarget { robot, motion, out, rrd, json }) => {
             retarget::run(&data()?, &robot, &motion, out.as_deref(), rrd.as_deref(), json)

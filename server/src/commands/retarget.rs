@@ -18,7 +18,7 @@ pub fn run(
     json: bool,
 ) -> Result<()> {
     let robot = Robot::load(data, robot)?;
-    let library = MotionLibrary::load(&data.motions_dir())?;
+    let library = MotionLibrary::from_data(data)?;
     let human = library.load_clip(motion)?;
     let retargeter = KinematicRetargeter::new(KinematicConfig::default());
     let t0 = Instant::now();
@@ -66,7 +66,7 @@ pub fn run(
 pub fn bench(data: &DataDir, robot: &str, json: bool) -> Result<()> {
     super::bench::warn_if_debug();
     let robot = Arc::new(Robot::load(data, robot)?);
-    let library = MotionLibrary::load(&data.motions_dir())?;
+    let library = MotionLibrary::from_data(data)?;
     let clips = library.list().iter().map(|e| library.load_clip(&e.id)).collect::<Result<Vec<_>, _>>()?;
     let retargeter = KinematicRetargeter::new(KinematicConfig::default());
     let t0 = Instant::now();

@@ -51,7 +51,7 @@ fn episode(
 ) -> Result<(RolloutReport, String)> {
     let robot = Arc::new(Robot::load(data, &args.robot)?);
     let template = Arc::new(RobotTemplate::new(robot.clone())?);
-    let store = ReferenceStore::new(Arc::new(MotionLibrary::load(&data.motions_dir())?))?;
+    let store = ReferenceStore::new(Arc::new(MotionLibrary::from_data(data)?))?;
     let loaded = store.get(&robot, &args.motion)?;
     let mut policy = load_policy(&args.policy, &robot)?;
     let config = EnvConfig {
@@ -75,7 +75,7 @@ fn episode(
 
 /// `ictrl record`: one episode written as a rerun recording (both robots, the human, the scalars).
 pub fn record(data: &DataDir, args: &RolloutArgs, path: &Path) -> Result<()> {
-    let lib = MotionLibrary::load(&data.motions_dir())?;
+    let lib = MotionLibrary::from_data(data)?;
     let human = lib.load_clip(&args.motion)?;
     let robot = Robot::load(data, &args.robot)?;
     // Fail on a bad policy before the file exists.

@@ -44,7 +44,7 @@ pub fn motion_ids(lib: &MotionLibrary, sel: &MotionSelection) -> Result<Vec<Stri
 
 /// Retargeted tracks for `ids` on `robot`.
 pub fn tracks(data: &DataDir, robot: &Robot, ids: &[String]) -> Result<Vec<Arc<Track>>> {
-    let store = ReferenceStore::new(Arc::new(MotionLibrary::load(&data.motions_dir())?))?;
+    let store = ReferenceStore::new(Arc::new(MotionLibrary::from_data(data)?))?;
     ids.iter().map(|id| Ok(store.get(robot, id)?.track.clone())).collect()
 }
 
@@ -65,7 +65,7 @@ fn cancel_on_ctrl_c() -> Result<Arc<AtomicBool>> {
 
 pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
     let robot = Robot::load(data, &args.robot)?;
-    let lib = MotionLibrary::load(&data.motions_dir())?;
+    let lib = MotionLibrary::from_data(data)?;
     let ids = motion_ids(&lib, &args.motions)?;
     let budget = match (args.minutes, args.steps) {
         (Some(m), None) => Budget::minutes(super::positive("minutes", m)?),
@@ -131,7 +131,7 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
 
 pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
     let robot = Robot::load(data, &args.robot)?;
-    let lib = MotionLibrary::load(&data.motions_dir())?;
+    let lib = MotionLibrary::from_data(data)?;
     let ids = motion_ids(&lib, &args.motions)?;
     let noise: Vec<f64> = args
         .noise_deg
