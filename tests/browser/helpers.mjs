@@ -4,6 +4,7 @@
 
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
+import os from 'node:os';
 import path from 'node:path';
 import readline from 'node:readline';
 import { createRequire } from 'node:module';
@@ -57,10 +58,12 @@ export function ictrlBin() {
  * `stop()` sends Ctrl-C (the graceful shutdown; `stop('SIGKILL')` for a crash) and kills it if it is still there
  * after 5 s.
  */
-export function startServer({ bin = ictrlBin(), addr = '127.0.0.1:0', checkpoints, recordings, log, timeoutMs = 120_000 } = {}) {
+export function startServer({ bin = ictrlBin(), addr = '127.0.0.1:0', checkpoints, recordings, userMotions, log, timeoutMs = 120_000 } = {}) {
   const argv = ['serve', '--addr', addr, '--web', path.join(REPO, 'web')];
   if (checkpoints) argv.push('--checkpoints', checkpoints);
   if (recordings) argv.push('--recordings', recordings);
+  // Never the developer's own motions folder: a fresh one per server unless given.
+  argv.push('--user-motions', userMotions ?? fs.mkdtempSync(path.join(os.tmpdir(), 'ictrl-user-motions-')));
   const out = log ? fs.createWriteStream(log, { flags: 'a' }) : null;
   out?.write(`$ ${bin} ${argv.join(' ')}\n`);
   const child = spawn(bin, argv, { cwd: REPO, stdio: ['ignore', 'pipe', 'pipe'], env: { RUST_LOG: 'info', ...process.env } });

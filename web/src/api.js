@@ -121,6 +121,35 @@ export const motionsApi = {
   },
   get: (id) => api(`/api/motions/${seg(id)}`),
   human: (id, fps = 30) => api(`/api/motions/${seg(id)}/human?fps=${fps}`),
+  /** The retargeting quality of a clip on a robot (retargets on first use). */
+  report: (robot, id) => api(`/api/references/${seg(robot)}/${seg(id)}/report`),
+  remove: (id) => api(`/api/motions/${seg(id)}`, { method: 'DELETE' }),
+  /**
+   * Uploads a BVH file as a user motion; `onProgress(fraction)` follows the upload. Resolves to `{motion,
+   * import}`; rejects with an ApiError carrying the server's message (a parse error names the line).
+   */
+  add: (file, { text, category } = {}, onProgress = () => {}) => new Promise((resolve, reject) => {
+    const q = new URLSearchParams({ file_name: file.name });
+    if (text) q.set('text', text);
+    if (category) q.set('category', category);
+    const path = `/api/motions?${q}`;
+    const xhr = new XMLHttpRequest();
+    xhr.open('POST', path);
+    xhr.setRequestHeader('content-type', 'application/octet-stream');
+    xhr.upload.onprogress = (e) => { if (e.lengthComputable) onProgress(e.loaded / e.total); };
+    xhr.onerror = () => {
+      connection.markDown();
+      reject(new ApiError(0, 'unreachable', `the ictrl server does not answer (POST ${path})`, path));
+    };
+    xhr.onload = () => {
+      connection.markUp();
+      let data = null;
+      try { data = JSON.parse(xhr.responseText); } catch { data = null; }
+      if (xhr.status >= 200 && xhr.status < 300) return resolve(data);
+      reject(new ApiError(xhr.status, data?.error ?? `http_${xhr.status}`, data?.detail ?? xhr.statusText, path));
+    };
+    xhr.send(file);
+  }),
 };
 
 export const checkpointsApi = {

@@ -1,7 +1,9 @@
 // Motion library panel: text search over the descriptions, category filter, the clip list and the selected
-// clip's details; selecting a clip loads its human skeleton preview into the viewer.
+// clip's details; selecting a clip loads its human skeleton preview into the viewer. A BVH file dropped on the
+// panel (or picked) is added as the user's motion: upload progress, what was detected, then the retargeting
+// quality on every robot, and the new clip is selected, ready to play or train on.
 
-import { motionsApi } from './api.js';
+import { motionsApi, robotsApi } from './api.js';
 import { $, el, fmtDuration, debounce, toast } from './ui.js';
 
 export class Library extends EventTarget {
@@ -22,6 +24,93 @@ export class Library extends EventTarget {
       if (e.key === 'Enter' && this.motions[0]) this.select(this.motions[0].id);
     });
     this.category.addEventListener('change', () => this.refresh());
+    this.drop = $('#motion-drop');
+    this.upload = $('#motion-upload');
+    this.uploading = false;
+    const panel = this.drop.closest('section') ?? this.drop;
+    panel.addEventListener('dragover', (e) => {
+      if (![...(e.dataTransfer?.types ?? [])].includes('Files')) return;
+      e.preventDefault();
+      this.drop.classList.add('dragging');
+    });
+    panel.addEventListener('dragleave', (e) => { if (!panel.contains(e.relatedTarget)) this.drop.classList.remove('dragging'); });
+    panel.addEventListener('drop', (e) => {
+      const file = e.dataTransfer?.files?.[0];
+      if (!file) return;
+      e.preventDefault();
+      this.drop.classList.remove('dragging');
+      this.addFile(file);
+    });
+    $('#motion-file').addEventListener('change', (e) => {
+      const file = e.target.files?.[0];
+      e.target.value = '';
+      if (file) this.addFile(file);
+    });
+  }
+
+  /** Adds a BVH file as the user's motion and reports on it; a refused file changes nothing. */
+  async addFile(file) {
+    if (this.uploading) return toast('A motion is being added; wait for it to finish.', 'error');
+    this.uploading = true;
+    const box = this.upload;
+    box.hidden = false;
+    box.classList.remove('error');
+    const line = el('div', {}, `Uploading ${file.name}…`);
+    box.replaceChildren(line);
+    try {
+      const added = await motionsApi.add(file, {}, (f) => { line.textContent = `Uploading ${file.name}: ${Math.round(f * 100)} %`; });
+      const m = added.motion;
+      const imp = added.import;
+      const s = imp.settings;
+      line.textContent = `Added ${m.id}: ${fmtDuration(m.duration_s)}, ${m.frames} frames at ${m.fps} fps.`;
+      box.append(el('div', { class: 'muted' },
+        `Read as ${s.naming} joint names, up ${axisName(s.axes.up)}, unit ${imp.unit} (head ${imp.head_height_m.toFixed(2)} m above the feet); frame 0 ${imp.first_frame}.`));
+      await this.init();
+      await this.select(m.id);
+      const robots = await robotsApi.list();
+      const status = el('div', { id: 'motion-upload-progress' }, `Retargeting onto ${robots.length} robots…`);
+      const body = el('tbody');
+      box.append(status, el('table', { id: 'motion-quality' },
+        el('thead', {}, el('tr', {}, el('th', {}, 'robot'), el('th', { title: 'mean / max limb-direction error' }, 'limb error'),
+          el('th', { title: 'joint values outside their limits (frames × joints)' }, 'limits'),
+          el('th', { title: 'deepest foot point below the ground' }, 'penetration'))),
+        body));
+      let done = 0;
+      for (const r of robots) {
+        const name = r.name;
+        try {
+          const { report } = await motionsApi.report(name, m.id);
+          body.append(el('tr', { dataset: { robot: name } }, el('td', {}, name),
+            el('td', {}, `${report.limb_error_mean_deg.toFixed(1)}° / ${report.limb_error_max_deg.toFixed(0)}°`),
+            el('td', {}, String(report.joint_limit_violations)),
+            el('td', {}, `${(report.max_foot_penetration_m * 1000).toFixed(1)} mm`)));
+        } catch (e) {
+          body.append(el('tr', { dataset: { robot: name } }, el('td', {}, name), el('td', { colspan: 3 }, `failed: ${e.detail ?? e.message}`)));
+        }
+        done += 1;
+        status.textContent = done < robots.length ? `Retargeting onto the robots: ${done} of ${robots.length}…` : `Retargeted onto ${robots.length} robots. Pick a robot and press Start to play it.`;
+      }
+      this.dispatchEvent(new CustomEvent('added', { detail: m }));
+    } catch (e) {
+      box.classList.add('error');
+      box.replaceChildren(el('strong', {}, `${file.name} was not added`), el('div', { id: 'motion-upload-error' }, e.detail ?? e.message));
+    } finally {
+      this.uploading = false;
+    }
+  }
+
+  /** Deletes one of the user's motions after asking. */
+  async remove(m) {
+    if (!window.confirm(`Delete your motion ${m.id}? Its BVH file is removed from your motions folder.`)) return;
+    try {
+      await motionsApi.remove(m.id);
+      toast(`Deleted ${m.id}`);
+      this.selected = null;
+      this.detail.hidden = true;
+      await this.init();
+    } catch (e) {
+      toast(`Could not delete ${m.id}: ${e.message}`, 'error');
+    }
   }
 
   async init() {
@@ -68,6 +157,7 @@ export class Library extends EventTarget {
       el('div', { class: 'motion-head' },
         el('span', { class: 'motion-id mono' }, m.id),
         el('span', { class: `badge cat-${m.category}` }, m.category),
+        m.user ? el('span', { class: 'badge yours', title: 'added by you' }, 'yours') : false,
         el('span', { class: 'muted small motion-dur' }, fmtDuration(m.duration_s))),
       el('div', { class: 'motion-text' }, highlight(text, words)));
     }));
@@ -88,6 +178,7 @@ export class Library extends EventTarget {
       el('div', { class: 'small muted' }, `${fmtDuration(m.duration_s)} · ${m.frames} frames at ${m.fps} fps`),
       el('ul', { class: 'texts' }, ...(m.texts ?? []).map((t) => el('li', {}, t))),
       el('div', { class: 'tags' }, ...(m.tags ?? []).map((t) => el('span', { class: 'tag' }, t))),
+      m.user ? el('button', { type: 'button', class: 'small', id: 'motion-delete', onclick: () => this.remove(m) }, 'Delete this motion') : false,
       el('div', { class: 'small muted', id: 'preview-status' }, 'loading the human preview…'));
     this.dispatchEvent(new CustomEvent('select', { detail: m }));
     try {
@@ -102,6 +193,11 @@ export class Library extends EventTarget {
       toast(`Human preview of ${id} failed: ${e.message}`, 'error');
     }
   }
+}
+
+/** `x` → `+X`, `-z` → `-Z`. */
+function axisName(a) {
+  return a.startsWith('-') ? a.toUpperCase() : `+${a.toUpperCase()}`;
 }
 
 /** The text with the searched words wrapped in <mark>. */
