@@ -56,20 +56,21 @@ pub enum UserMotionError {
     Empty,
     #[error("the BVH file is not UTF-8 text (invalid byte at offset {0})")]
     NotText(usize),
-    #[error("{file}: {source}")]
-    Bvh { file: String, source: BvhError },
-    #[error("{file}: {source}")]
-    Import { file: String, source: ImportError },
+    // The causes are part of the message (not `source`s), so that a printed chain does not repeat them.
+    #[error("{file}: {error}")]
+    Bvh { file: String, error: BvhError },
+    #[error("{file}: {error}")]
+    Import { file: String, error: ImportError },
     #[error("{0}")]
     Invalid(String),
     #[error("unknown motion '{0}'")]
     Unknown(String),
     #[error("'{0}' is a shipped clip; only the user's own clips can be deleted")]
     Shipped(String),
-    #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: io::Error },
-    #[error("{}: {source}", path.display())]
-    Manifest { path: PathBuf, source: serde_json::Error },
+    #[error("{}: {error}", path.display())]
+    Io { path: PathBuf, error: io::Error },
+    #[error("{}: {error}", path.display())]
+    Manifest { path: PathBuf, error: serde_json::Error },
 }
 
 /// What the user gives with a new clip.
@@ -122,26 +123,26 @@ fn check_category(category: &str) -> Result<(), UserMotionError> {
 /// Writes `bytes` to `path` through a temporary file in the same folder.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), UserMotionError> {
     let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|source| UserMotionError::Io { path: tmp.clone(), source })?;
+    std::fs::write(&tmp, bytes).map_err(|source| UserMotionError::Io { path: tmp.clone(), error: source })?;
     std::fs::rename(&tmp, path).map_err(|source| {
         let _ = std::fs::remove_file(&tmp);
-        UserMotionError::Io { path: path.to_path_buf(), source }
+        UserMotionError::Io { path: path.to_path_buf(), error: source }
     })
 }
 
 fn read_user_manifest(dir: &Path) -> Result<Vec<MotionEntry>, UserMotionError> {
     let path = dir.join(MANIFEST_FILE_NAME);
     match std::fs::read_to_string(&path) {
-        Ok(text) => serde_json::from_str(&text).map_err(|source| UserMotionError::Manifest { path, source }),
+        Ok(text) => serde_json::from_str(&text).map_err(|source| UserMotionError::Manifest { path, error: source }),
         Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(Vec::new()),
-        Err(source) => Err(UserMotionError::Io { path, source }),
+        Err(source) => Err(UserMotionError::Io { path, error: source }),
     }
 }
 
 fn write_user_manifest(dir: &Path, entries: &[MotionEntry]) -> Result<(), UserMotionError> {
     let path = dir.join(MANIFEST_FILE_NAME);
     let text = serde_json::to_string_pretty(entries)
-        .map_err(|source| UserMotionError::Manifest { path: path.clone(), source })?;
+        .map_err(|source| UserMotionError::Manifest { path: path.clone(), error: source })?;
     write_atomic(&path, text.as_bytes())
 }
 
@@ -195,10 +196,10 @@ pub fn add(library: &MotionLibrary, bytes: &[u8], new: &NewMotion) -> Result<Add
     }
     let text = std::str::from_utf8(bytes).map_err(|e| UserMotionError::NotText(e.valid_up_to()))?;
     let file = new.file_name.clone();
-    let bvh = Bvh::parse(text).map_err(|source| UserMotionError::Bvh { file: file.clone(), source })?;
-    let import = detect(&bvh, &new.options).map_err(|source| UserMotionError::Import { file: file.clone(), source })?;
+    let bvh = Bvh::parse(text).map_err(|source| UserMotionError::Bvh { file: file.clone(), error: source })?;
+    let import = detect(&bvh, &new.options).map_err(|source| UserMotionError::Import { file: file.clone(), error: source })?;
     let motion = HumanMotion::from_bvh(&bvh, &import.settings.config(Some(DEFAULT_TARGET_FPS)))
-        .map_err(|e| UserMotionError::Import { file: file.clone(), source: e.into() })?;
+        .map_err(|e| UserMotionError::Import { file: file.clone(), error: e.into() })?;
     if motion.num_frames() < 2 {
         return Err(UserMotionError::Invalid(format!("{file}: the clip has fewer than two frames at 60 fps")));
     }
@@ -209,7 +210,7 @@ pub fn add(library: &MotionLibrary, bytes: &[u8], new: &NewMotion) -> Result<Add
         return Err(UserMotionError::Invalid(format!("the text is longer than {MAX_TEXT_CHARS} characters")));
     }
 
-    std::fs::create_dir_all(dir).map_err(|source| UserMotionError::Io { path: dir.to_path_buf(), source })?;
+    std::fs::create_dir_all(dir).map_err(|source| UserMotionError::Io { path: dir.to_path_buf(), error: source })?;
     let mut entries = read_user_manifest(dir)?;
     let stem = id_stem(&new.file_name);
     let taken = |id: &str| library.get(id).is_some() || entries.iter().any(|e| e.id == id);
@@ -262,7 +263,7 @@ pub fn remove(library: &MotionLibrary, id: &str) -> Result<MotionEntry, UserMoti
     match std::fs::remove_file(&path) {
         Ok(()) => {}
         Err(e) if e.kind() == io::ErrorKind::NotFound => {}
-        Err(source) => return Err(UserMotionError::Io { path, source }),
+        Err(source) => return Err(UserMotionError::Io { path, error: source }),
     }
     Ok(removed)
 }

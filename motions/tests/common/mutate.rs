@@ -131,11 +131,25 @@ pub fn check(text: &str) -> Result<Outcome, String> {
             }
             Ok(Outcome::Refused)
         }
-        Ok(bvh) => match HumanMotion::from_bvh(&bvh, &HumanMotionConfig::default()) {
-            Ok(_) => Ok(Outcome::Accepted),
-            Err(e) if !e.to_string().is_empty() => Ok(Outcome::RefusedByConversion),
-            Err(_) => Err("a conversion error without a message".into()),
-        },
+        Ok(bvh) => {
+            // What a user's file goes through: detection, then the conversion it chose.
+            match ictrl_motions::import::detect(&bvh, &Default::default()) {
+                Ok(report) => {
+                    if let Err(e) = HumanMotion::from_bvh(&bvh, &report.settings.config(Some(60.0))) {
+                        if e.to_string().is_empty() {
+                            return Err("an imported conversion error without a message".into());
+                        }
+                    }
+                }
+                Err(e) if e.to_string().is_empty() => return Err("a detection error without a message".into()),
+                Err(_) => {}
+            }
+            match HumanMotion::from_bvh(&bvh, &HumanMotionConfig::default()) {
+                Ok(_) => Ok(Outcome::Accepted),
+                Err(e) if !e.to_string().is_empty() => Ok(Outcome::RefusedByConversion),
+                Err(_) => Err("a conversion error without a message".into()),
+            }
+        }
     }));
     run.unwrap_or_else(|p| {
         let what = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
