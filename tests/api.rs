@@ -315,6 +315,26 @@ fn a_user_motion_is_added_played_kept_across_a_restart_and_deleted() {
     assert_eq!(first["type"], "frame", "{first}");
     drop(ws);
     assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
+    // It is evaluated like any clip (and the same evaluation of the original gives the same figures).
+    let mut lengths = Vec::new();
+    for motion in ["user_my_walk", "cmu_07_01"] {
+        let (code, created) =
+            s.post("/api/jobs", &json!({"kind": "eval", "baseline": "zero", "robot": "bruce", "motions": [motion]}));
+        assert_eq!(code, 201, "{created}");
+        let job = created["id"].as_str().expect("id").to_string();
+        let deadline = Instant::now() + Duration::from_secs(120);
+        let done = loop {
+            let (_, j) = s.get(&format!("/api/jobs/{job}"));
+            if !matches!(j["state"].as_str(), Some("queued" | "running")) {
+                break j;
+            }
+            assert!(Instant::now() < deadline, "eval job did not end");
+            std::thread::sleep(Duration::from_millis(200));
+        };
+        assert_eq!(done["state"], "done", "{done}");
+        lengths.push(done["report"]["levels"][0]["mean"]["frames_mean"].clone());
+    }
+    assert_eq!(lengths[0], lengths[1], "the renamed clip is the same motion: {lengths:?}");
 
     // Refusals name the problem and change nothing.
     let cut: String = text.lines().take(30).collect::<Vec<_>>().join("\n");

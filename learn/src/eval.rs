@@ -42,14 +42,25 @@ impl Default for EvalOptions {
     }
 }
 
+/// Most episodes per motion and noise level of one evaluation.
+pub const MAX_EPISODES: usize = 10_000;
+/// Most noise levels of one evaluation.
+pub const MAX_NOISE_LEVELS: usize = 32;
+
 impl EvalOptions {
     pub fn validate(&self) -> Result<()> {
         self.env.validate()?;
-        if self.episodes == 0 {
-            return Err(LearnError::Invalid("episodes must be at least 1".into()));
+        if self.episodes == 0 || self.episodes > MAX_EPISODES {
+            return Err(LearnError::Invalid(format!("episodes must be 1 to {MAX_EPISODES}, got {}", self.episodes)));
         }
         if self.noise_deg.is_empty() {
             return Err(LearnError::Invalid("give at least one noise level (0 for none)".into()));
+        }
+        if self.noise_deg.len() > MAX_NOISE_LEVELS {
+            return Err(LearnError::Invalid(format!(
+                "at most {MAX_NOISE_LEVELS} noise levels, got {}",
+                self.noise_deg.len()
+            )));
         }
         for &s in &self.noise_deg {
             EnvConfig { eval_noise_deg: s, ..self.env.clone() }.validate()?;

@@ -388,10 +388,20 @@ impl Jobs {
         let handle = std::thread::Builder::new()
             .name(format!("job-{id}"))
             .spawn(move || {
-                let result = match &spec {
+                // A panic would leave the job running forever (holding a slot of the active-jobs limit): it ends
+                // the job as failed instead, with the panic's message.
+                let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match &spec {
                     JobSpec::Train(t) => run_train(&j, &st, t, &motions, &slot),
                     JobSpec::Eval(e) => run_eval(&j, &st, e, &motions),
-                };
+                }));
+                let result = run.unwrap_or_else(|panic| {
+                    let what = panic
+                        .downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                        .unwrap_or_default();
+                    Err(anyhow::anyhow!("internal error: the job panicked ({what})"))
+                });
                 j.finish(result);
             })
             .map_err(|e| AppError::Internal(e.into()))?;

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use axum::Json;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
-use axum::extract::{DefaultBodyLimit, Path, Query, State};
+use axum::extract::{DefaultBodyLimit, Path, State};
 use axum::http::StatusCode;
 use axum::routing::get;
 use axum::Router;
@@ -16,6 +16,7 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 
 use super::error::{AppError, ApiResult, check_id};
+use super::json::ApiQuery;
 use super::state::AppState;
 use crate::commands::motions::{motion_summary, select};
 
@@ -43,7 +44,7 @@ pub struct MotionQuery {
 /// Clips, optionally searched by text and filtered by category and tag.
 #[utoipa::path(get, path = "/api/motions", params(("search" = Option<String>, Query), ("category" = Option<String>, Query),
     ("tag" = Option<String>, Query)), responses((status = 200, description = "clip summaries"), (status = 400)))]
-pub async fn motions_list(State(state): State<AppState>, Query(q): Query<MotionQuery>) -> ApiResult<Json<Vec<Value>>> {
+pub async fn motions_list(State(state): State<AppState>, ApiQuery(q): ApiQuery<MotionQuery>) -> ApiResult<Json<Vec<Value>>> {
     let lib = state.library();
     let entries = select(&lib, q.search.as_deref(), q.category.as_deref()).map_err(|e| AppError::bad(e.to_string()))?;
     Ok(Json(
@@ -80,7 +81,7 @@ pub struct HumanQuery {
 pub async fn motions_human(
     State(state): State<AppState>,
     Path(id): Path<String>,
-    Query(q): Query<HumanQuery>,
+    ApiQuery(q): ApiQuery<HumanQuery>,
 ) -> ApiResult<Json<Value>> {
     check_id("motion", &id)?;
     let fps = q.fps.unwrap_or(30.0);
@@ -192,7 +193,7 @@ fn user_error(e: UserMotionError) -> AppError {
     responses((status = 201, description = "{motion, import}"), (status = 400), (status = 413), (status = 422)))]
 pub async fn motions_add(
     State(state): State<AppState>,
-    Query(q): Query<AddQuery>,
+    ApiQuery(q): ApiQuery<AddQuery>,
     body: Result<Bytes, BytesRejection>,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     let body = body.map_err(|e| match e.status() {

@@ -1,0 +1,277 @@
+//! Fuzzing the API: structure-aware mutations of real requests (rollouts, jobs, user motions' query strings)
+//! and of WebSocket control messages, against the real server. Every request is answered with a documented
+//! status and an `{error, detail}` body when refused (never a 500, never a dropped connection); every WebSocket
+//! message is either taken or answered with an error while the stream goes on; the server serves afterwards.
+//!
+//! `ICTRL_FUZZ_INPUTS=1000000 cargo test --release -p ictrl-server --test fuzz_api -- --nocapture` runs the long
+//! version (default 10,000 inputs) and prints the figures.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use common::{Server, next_json, temp_dir};
+use rand::seq::IndexedRandom;
+use rand::{Rng, SeedableRng};
+use serde_json::{Map, Value, json};
+use tungstenite::Message;
+
+type Rng64 = rand::rngs::StdRng;
+
+/// Valid requests, as the browser and the docs send them: the seeds of the mutation.
+fn rollout_seeds() -> Vec<Value> {
+    vec![
+        json!({"robot": "bruce", "motion": "cmu_07_01", "policy": "zero", "speed": 0.25}),
+        json!({"robot": "g1", "motion": "cmu_09_01", "policy": "zero", "delta": {"legs_deg": 30.0, "torso_deg": 30.0, "arms_deg": 10.0},
+               "noise_deg": 5.0, "seed": 3, "terrain": "rough", "speed": 0.25}),
+        json!({"robot": "h1", "motion": "cmu_05_02", "policy": "default", "record": false, "speed": 0.25}),
+    ]
+}
+
+fn job_seeds() -> Vec<Value> {
+    vec![
+        json!({"kind": "eval", "baseline": "zero", "robot": "bruce", "motions": ["cmu_07_01"], "noise_deg": [0, 5], "episodes": 1}),
+        json!({"kind": "eval", "baseline": "zero", "robot": "jvrc1", "motions": "walk", "episodes": 1, "terrain": "flat"}),
+        json!({"kind": "train", "robot": "bruce", "motions": ["cmu_07_01"], "steps": 2048, "envs": 4, "num_steps": 16,
+               "delta": {"legs_deg": 30, "torso_deg": 30, "arms_deg": 10}, "dr": true, "rsi": 0.5}),
+    ]
+}
+
+fn control_seeds() -> Vec<Value> {
+    vec![
+        json!({"type": "set_delta", "legs_deg": 5.0, "torso_deg": 30.0, "arms_deg": 10.0}),
+        json!({"type": "set_noise", "noise_deg": 5.0}),
+        json!({"type": "pause"}),
+        json!({"type": "resume"}),
+        json!({"type": "seek", "frame": 10}),
+        json!({"type": "restart"}),
+        json!({"type": "speed", "speed": 0.5}),
+    ]
+}
+
+fn motion_query_seeds() -> Vec<Value> {
+    vec![json!({"file_name": "walk.bvh", "text": "a walk", "category": "walk", "unit_m": 0.01, "up": "z", "skip_first_frame": true})]
+}
+
+/// A value of any JSON type that breaks assumptions: wrong types, extremes, long or odd strings, deep nesting.
+fn nasty(rng: &mut Rng64) -> Value {
+    match rng.random_range(0..16) {
+        0 => Value::Null,
+        1 => json!(rng.random_bool(0.5)),
+        2 => json!(-1),
+        3 => json!(0),
+        4 => json!(1e308),
+        5 => json!(-1e308),
+        6 => json!(u64::MAX),
+        7 => json!(i64::MIN),
+        8 => json!(""),
+        9 => json!("x".repeat(rng.random_range(100..5000))),
+        10 => json!(["NaN", "inf", "-inf", "1e999", "../../etc/passwd", "δ∞\u{0}", "walk"].choose(rng).copied()),
+        11 => json!(rng.random_range(-1e6..1e6)),
+        12 => {
+            let depth = rng.random_range(1..200);
+            let mut v = json!(1);
+            for _ in 0..depth {
+                v = json!([v]);
+            }
+            v
+        }
+        13 => json!({"legs_deg": nasty_number(rng)}),
+        14 => json!(vec![nasty_number(rng); rng.random_range(0..300)]),
+        _ => json!(nasty_number(rng)),
+    }
+}
+
+fn nasty_number(rng: &mut Rng64) -> Value {
+    [json!(-0.0), json!(1e-320), json!(180.000001), json!(-5), json!(4_294_967_296u64), json!(0.5), json!(1000000)]
+        .choose(rng)
+        .expect("numbers")
+        .clone()
+}
+
+/// One structure-aware edit somewhere in `v`.
+fn mutate_value(v: &mut Value, rng: &mut Rng64, seeds: &[Value]) {
+    match v {
+        Value::Object(map) if !map.is_empty() && rng.random_bool(0.7) => {
+            let keys: Vec<String> = map.keys().cloned().collect();
+            let key = keys.choose(rng).expect("key").clone();
+            match rng.random_range(0..5) {
+                0 => {
+                    map.remove(&key);
+                }
+                1 => {
+                    map.insert(["extra", "kind", "type", "policy", "δ", ""].choose(rng).expect("k").to_string(), nasty(rng));
+                }
+                2 => {
+                    // A value from another request at the same key, or from anywhere.
+                    let other = seeds.choose(rng).and_then(|s| s.get(&key)).cloned().unwrap_or_else(|| nasty(rng));
+                    map.insert(key, other);
+                }
+                _ => mutate_value(map.get_mut(&key).expect("key"), rng, seeds),
+            }
+        }
+        Value::Array(items) if !items.is_empty() && rng.random_bool(0.7) => {
+            let i = rng.random_range(0..items.len());
+            match rng.random_range(0..3) {
+                0 => {
+                    items.remove(i);
+                }
+                1 => {
+                    let copy = items[i].clone();
+                    items.extend(std::iter::repeat_n(copy, rng.random_range(1..50)));
+                }
+                _ => mutate_value(&mut items[i], rng, seeds),
+            }
+        }
+        _ => *v = nasty(rng),
+    }
+}
+
+/// A mutated request text: one to three structural edits, sometimes a text-level edit on top.
+fn mutate(seeds: &[Value], rng: &mut Rng64) -> String {
+    let mut v = seeds.choose(rng).expect("seed").clone();
+    for _ in 0..rng.random_range(1..=3) {
+        mutate_value(&mut v, rng, seeds);
+    }
+    let mut text = v.to_string();
+    if rng.random_bool(0.15) && !text.is_empty() {
+        let at = rng.random_range(0..text.len());
+        let at = (0..=at).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
+        match rng.random_range(0..3) {
+            0 => text.truncate(at),
+            1 => text.insert_str(at, ["{", "]", "\"", ",", "\\u", "\u{7f}", "null"].choose(rng).expect("s")),
+            _ => text = format!("{text}{text}"),
+        }
+    }
+    text
+}
+
+/// Statuses a refused or accepted request may get (docs/API.md); anything else fails the test.
+const DOCUMENTED: &[u16] = &[200, 201, 202, 204, 400, 403, 404, 409, 413, 422, 429];
+
+fn check(k: usize, what: &str, input: &str, code: u16, body: &Value, counts: &mut BTreeMap<u16, usize>) {
+    *counts.entry(code).or_default() += 1;
+    assert!(DOCUMENTED.contains(&code), "input {k} ({what}): status {code} {body}\n--- input ---\n{input}");
+    if code >= 400 {
+        let ok = body["error"].as_str().is_some_and(|e| !e.is_empty()) && body["detail"].as_str().is_some_and(|d| !d.is_empty());
+        assert!(ok, "input {k} ({what}): a refusal without {{error, detail}}: {body}\n--- input ---\n{input}");
+    }
+}
+
+fn form_query(v: &Value) -> String {
+    match v {
+        Value::Object(map) => map
+            .iter()
+            .map(|(k, v)| {
+                let text = match v {
+                    Value::String(s) => s.clone(),
+                    other => other.to_string(),
+                };
+                format!("{}={}", urlencode(k), urlencode(&text))
+            })
+            .collect::<Vec<_>>()
+            .join("&"),
+        other => format!("file_name={}", urlencode(&other.to_string())),
+    }
+}
+
+fn urlencode(s: &str) -> String {
+    s.bytes()
+        .map(|b| if b.is_ascii_alphanumeric() || b"-_.".contains(&b) { (b as char).to_string() } else { format!("%{b:02X}") })
+        .collect()
+}
+
+#[test]
+fn mutated_requests_and_control_messages_get_documented_answers() {
+    let inputs: usize = std::env::var("ICTRL_FUZZ_INPUTS").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000);
+    let dir = temp_dir("fuzz-api");
+    let s = Server::start(&["--checkpoints", dir.to_str().expect("utf-8")]);
+    let mut rng = Rng64::seed_from_u64(2026);
+    let (rollouts, jobs, controls, queries) = (rollout_seeds(), job_seeds(), control_seeds(), motion_query_seeds());
+    let mut counts = BTreeMap::new();
+    let started = Instant::now();
+
+    // One long rollout whose viewer gets the mutated control messages.
+    let (code, created) = s.post("/api/rollouts", &json!({"robot": "bruce", "motion": "cmu_13_29", "policy": "zero", "speed": 0.05}));
+    assert_eq!(code, 201, "{created}");
+    let watched = created["id"].as_str().expect("id").to_string();
+    let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{watched}/ws"))).expect("connect");
+    let mut ws_sent = 0usize;
+
+    for k in 0..inputs {
+        match k % 10 {
+            0..=3 => {
+                let input = mutate(&rollouts, &mut rng);
+                let (code, body) = s.post_raw("/api/rollouts", &input);
+                check(k, "POST /api/rollouts", &input, code, &body, &mut counts);
+                if code == 201 {
+                    let id = body["id"].as_str().expect("id");
+                    assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
+                }
+            }
+            4..=6 => {
+                let input = mutate(&jobs, &mut rng);
+                let (code, body) = s.post_raw("/api/jobs", &input);
+                check(k, "POST /api/jobs", &input, code, &body, &mut counts);
+                if code == 201 {
+                    let id = body["id"].as_str().expect("id");
+                    let (code, _) = s.post(&format!("/api/jobs/{id}/cancel"), &json!({}));
+                    assert_eq!(code, 202);
+                }
+            }
+            7 => {
+                let mut q = queries[0].clone();
+                mutate_value(&mut q, &mut rng, &queries);
+                let query = form_query(&q);
+                let (code, body) = s.post_bytes(&format!("/api/motions?{query}"), b"HIERARCHY\nROOT Hips\n{\n");
+                check(k, "POST /api/motions", &query, code, &body, &mut counts);
+                assert_ne!(code, 201, "a truncated BVH is never added: {query}");
+            }
+            _ => {
+                let input = mutate(&controls, &mut rng);
+                ws.send(Message::Text(input.into())).expect("the viewer's socket stays open");
+                ws_sent += 1;
+            }
+        }
+        if ws_sent > 0 && ws_sent % 200 == 0 {
+            // Drain what the stream sent meanwhile; every message is a frame, an error reply or the end.
+            ws.send(Message::Text(json!({"type": "pause"}).to_string().into())).expect("send");
+            ws.send(Message::Text(json!({"type": "restart"}).to_string().into())).expect("send");
+            let m = next_json(&mut ws);
+            assert!(matches!(m["type"].as_str(), Some("frame" | "error" | "end")), "{m}");
+        }
+    }
+    // The viewer still gets frames after everything it sent.
+    ws.send(Message::Text(json!({"type": "resume"}).to_string().into())).expect("send");
+    ws.send(Message::Text(json!({"type": "speed", "speed": 4.0}).to_string().into())).expect("send");
+    let mut saw_frame = false;
+    for _ in 0..2000 {
+        if next_json(&mut ws)["type"] == "frame" {
+            saw_frame = true;
+            break;
+        }
+    }
+    assert!(saw_frame, "the stream goes on after the mutated control messages");
+    // No job ended in a panic (the server turns one into a failed job, which must not happen either).
+    let (_, jobs) = s.get("/api/jobs");
+    for job in jobs.as_array().expect("jobs") {
+        if job["state"] == "failed" {
+            let (_, detail) = s.get(&format!("/api/jobs/{}", job["id"].as_str().expect("id")));
+            assert!(!detail["error"].as_str().unwrap_or("").contains("panicked"), "{detail}");
+        }
+    }
+    // And the server serves as before.
+    assert_eq!(s.get("/api/robots").0, 200);
+    assert_eq!(s.get("/api/motions").1.as_array().map(Vec::len), Some(39));
+    let summary: Map<String, Value> = counts.iter().map(|(c, n)| (c.to_string(), json!(n))).collect();
+    eprintln!(
+        "{inputs} mutated inputs ({ws_sent} WebSocket messages) in {:.1} s, answers by status: {}",
+        started.elapsed().as_secs_f64(),
+        Value::Object(summary)
+    );
+    // The mutations must reach both sides of validation, or the test measures nothing.
+    assert!(counts.get(&400).copied().unwrap_or(0) > inputs / 10, "{counts:?}");
+    assert!(counts.get(&201).copied().unwrap_or(0) > inputs / 200, "{counts:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
