@@ -96,3 +96,46 @@ fn training_killed_at_random_moments_always_resumes_from_a_readable_checkpoint()
     );
     let _ = std::fs::remove_dir_all(run.parent().expect("temp dir"));
 }
+
+/// The server killed with SIGKILL while a training job runs: after a restart the run is listed with a readable
+/// checkpoint and continues through the API (`resume: true`) to its budget.
+#[test]
+fn a_server_killed_during_a_training_job_resumes_it_through_the_api() {
+    let dir = common::temp_dir("crash-server");
+    let folder = dir.to_str().expect("utf-8").to_string();
+    let mut s = common::Server::start(&["--checkpoints", &folder]);
+    let spec = serde_json::json!({"kind": "train", "robot": "bruce", "motions": ["cmu_07_01"], "steps": 100_000_000u64,
+        "name": "crashy", "envs": 4, "num_steps": 16, "checkpoint_every": 1, "dr": false, "seed": 5});
+    let (code, created) = s.post("/api/jobs", &spec);
+    assert_eq!(code, 201, "{created}");
+    let run = dir.join("crashy");
+    let saved = |run: &Path| ictrl_learn::checkpoint::load(run).map(|c| c.state).ok();
+    common::wait_for(300, "three checkpointed iterations", || saved(&run).filter(|st| st.iteration >= 3));
+    s.kill();
+    let state = saved(&run).expect("the latest checkpoint loads after the kill");
+    ictrl_learn::CheckpointPolicy::load(&run).expect("its policy loads");
+    let lost = last_logged(&run).saturating_sub(state.iteration);
+    assert!(lost <= 1, "{lost} logged iterations after the checkpoint (one interval is 1)");
+
+    let s = common::Server::start(&["--checkpoints", &folder]);
+    let (_, list) = s.get("/api/checkpoints");
+    let entry = list.as_array().expect("list").iter().find(|c| c["id"] == "crashy").cloned().expect("the run is listed");
+    assert_eq!(entry["iteration"], state.iteration, "{entry}");
+    let mut resume = spec.clone();
+    resume["resume"] = serde_json::json!(true);
+    resume["steps"] = serde_json::json!(state.global_step + 2 * 64);
+    let (code, created) = s.post("/api/jobs", &resume);
+    assert_eq!(code, 201, "{created}");
+    let id = created["id"].as_str().expect("id").to_string();
+    let job = common::wait_for(300, "the resumed job to end", || {
+        let (_, j) = s.get(&format!("/api/jobs/{id}"));
+        (!matches!(j["state"].as_str(), Some("queued" | "running"))).then_some(j)
+    });
+    assert_eq!(job["state"], "done", "{job}");
+    let end = saved(&run).expect("checkpoint after the resume");
+    assert_eq!(end.iteration, state.iteration + 2, "continued from the saved iteration");
+    let lines = ictrl_learn::read_metrics(&run).expect("metrics readable");
+    let iterations: Vec<u64> = lines.iter().map(|l| l.iteration).collect();
+    assert_eq!(iterations, (1..=end.iteration).collect::<Vec<_>>(), "each iteration logged once across the crash");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -127,6 +127,12 @@ impl Server {
         panic!("no reply to an oversize POST after 3 attempts: {last}")
     }
 
+    /// Kills the server with SIGKILL (a crash: no shutdown code runs) and reaps it.
+    pub fn kill(&mut self) {
+        self.child.kill().expect("SIGKILL");
+        self.child.wait().expect("reap the server");
+    }
+
     /// Sends SIGTERM (what a service manager or Ctrl-C does) and waits for the server to exit.
     pub fn terminate(&mut self) -> std::process::ExitStatus {
         let pid = self.child.id().to_string();
