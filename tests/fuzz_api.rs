@@ -197,6 +197,10 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
     assert_eq!(code, 201, "{created}");
     let watched = created["id"].as_str().expect("id").to_string();
     let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{watched}/ws"))).expect("connect");
+    // A stream that stops answering fails the test instead of hanging it.
+    if let tungstenite::stream::MaybeTlsStream::Plain(tcp) = ws.get_ref() {
+        tcp.set_read_timeout(Some(std::time::Duration::from_secs(60))).expect("read timeout");
+    }
     let mut ws_sent = 0usize;
 
     for k in 0..inputs {
@@ -235,16 +239,24 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
             }
         }
         if ws_sent > 0 && ws_sent % 200 == 0 {
-            // Drain what the stream sent meanwhile; every message is a frame, an error reply or the end.
-            ws.send(Message::Text(json!({"type": "pause"}).to_string().into())).expect("send");
-            ws.send(Message::Text(json!({"type": "restart"}).to_string().into())).expect("send");
-            let m = next_json(&mut ws);
-            assert!(matches!(m["type"].as_str(), Some("frame" | "error" | "end")), "{m}");
+            // Set the stream going again (the mutated messages may have paused, slowed or ended it) and read until
+            // a frame comes; every message is a frame, an error reply or the end of an episode.
+            for m in [json!({"type": "speed", "speed": 4.0}), json!({"type": "restart"}), json!({"type": "resume"})] {
+                ws.send(Message::Text(m.to_string().into())).expect("send");
+            }
+            loop {
+                let m = next_json(&mut ws);
+                assert!(matches!(m["type"].as_str(), Some("frame" | "error" | "end")), "{m}");
+                if m["type"] == "frame" {
+                    break;
+                }
+            }
         }
     }
     // The viewer still gets frames after everything it sent.
-    ws.send(Message::Text(json!({"type": "resume"}).to_string().into())).expect("send");
-    ws.send(Message::Text(json!({"type": "speed", "speed": 4.0}).to_string().into())).expect("send");
+    for m in [json!({"type": "speed", "speed": 4.0}), json!({"type": "restart"}), json!({"type": "resume"})] {
+        ws.send(Message::Text(m.to_string().into())).expect("send");
+    }
     let mut saw_frame = false;
     for _ in 0..2000 {
         if next_json(&mut ws)["type"] == "frame" {
