@@ -35,10 +35,15 @@ pub fn router() -> Router<AppState> {
 /// The policy name that stands for a robot's library policy, or `zero` when it has none.
 pub const DEFAULT_POLICY: &str = "default";
 
-/// The id of a robot's library policy: the checkpoint `<robot>-library`, one policy over the motion library,
-/// when it exists and drives that robot.
+/// The checkpoint id a robot's library policy has: `<robot>-library`.
+pub fn library_id(robot: &str) -> String {
+    format!("{robot}-library")
+}
+
+/// The id of a robot's library policy ([`library_id`]), one policy over the motion library, when it exists and
+/// drives that robot.
 pub fn library_policy(state: &AppState, robot: &str) -> Option<String> {
-    let id = format!("{robot}-library");
+    let id = library_id(robot);
     let dir = state.inner.config.checkpoints_dir.join(&id);
     let policy: PolicyConfig = read(&resolve_policy_dir(&dir).ok()?.join(CONFIG_FILE))?;
     (policy.robot == robot).then_some(id)
@@ -108,7 +113,7 @@ fn entry(state: &AppState, id: &str, dir: &Path) -> Option<(Value, PolicyConfig)
         "created": modified(&policy_dir.join(CONFIG_FILE)),
         "run": dir.join(LATEST_FILE).is_file(),
         "shipped": dir.join(README_FILE).is_file(),
-        "library": id == format!("{}-library", policy.robot),
+        "library": id == library_id(&policy.robot),
         "observation": policy.observation,
         "training_job": training,
         "eval": evals.first().map(|(f, r)| eval_summary(f, r)),
