@@ -451,6 +451,10 @@ pub struct ViewersArgs {
     /// Do not run a training job meanwhile.
     #[arg(long)]
     pub no_train: bool,
+    /// Soak mode: meanwhile create and delete rollouts, send malformed HTTP requests and WebSocket messages,
+    /// and follow the process's memory (e.g. `--seconds 600 --churn` for a 10-minute soak).
+    #[arg(long)]
+    pub churn: bool,
     #[arg(long)]
     pub json: bool,
 }

@@ -2,7 +2,10 @@
 //! loopback port, optionally a training job, then N rollouts at real time (60 Hz) each watched by its own
 //! WebSocket client, and reports per-frame latency (server send → client receive, from the frame's
 //! `wall_ms`), frames the viewers missed (gaps in the frame sequence), how close the sessions kept to 60 Hz,
-//! and the training job's throughput meanwhile. A benchmark: it prints figures and asserts nothing.
+//! and the training job's throughput meanwhile. With `--churn` it is a soak: rollouts are created, watched briefly
+//! and deleted all along, malformed HTTP requests and WebSocket messages are mixed in, and the process's
+//! resident memory is sampled (after the first minute, or a sixth of a shorter run, and at the end). A
+//! benchmark: it prints figures and asserts nothing.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -38,6 +41,119 @@ pub struct ViewersReport {
     pub latency_ms_max: f64,
     /// Environment steps per second of the training job during the check (mean of its iterations).
     pub training_sps: Option<f64>,
+    /// Soak (`--churn`): what the churn did and how memory went.
+    pub churn: Option<ChurnReport>,
+}
+
+#[derive(Debug, Default, Serialize)]
+pub struct ChurnReport {
+    /// Rollouts created, watched for a few frames and deleted.
+    pub rollouts_cycled: u64,
+    /// Malformed requests sent, and those answered with a 4xx `{error, detail}`.
+    pub malformed_requests: u64,
+    pub malformed_answered: u64,
+    /// Malformed WebSocket messages sent (each answered with an error message on the stream).
+    pub malformed_ws_messages: u64,
+    pub malformed_ws_answered: u64,
+    /// Requests that got no answer at all (transport errors) or a 5xx.
+    pub unanswered: u64,
+    /// Resident memory of this process (server and clients), MiB.
+    pub rss_mib_early: f64,
+    pub rss_mib_end: f64,
+    /// `rss_mib_end / rss_mib_early - 1`.
+    pub rss_growth: f64,
+}
+
+/// Resident memory of this process, MiB (Linux; NaN elsewhere).
+fn rss_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmRSS:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+/// Until `deadline`: cycle rollouts (create, watch a few frames, delete) and mix in malformed traffic.
+async fn churn(base: String, ws_base: String, robot: String, motion: String, deadline: Instant, early: Instant) -> Result<ChurnReport> {
+    let mut r = ChurnReport::default();
+    let mut sampled_early = false;
+    let bad_bodies = [
+        "{\"robot\": \"bruce\",",
+        "{\"robot\": 7, \"motion\": []}",
+        "{\"robot\": \"bruce\", \"motion\": \"cmu_07_01\", \"speed\": -1}",
+        "[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]",
+        "{\"robot\": \"../etc\", \"motion\": \"cmu_07_01\"}",
+    ];
+    let mut k = 0usize;
+    while Instant::now() < deadline {
+        if !sampled_early && Instant::now() >= early {
+            r.rss_mib_early = rss_mib();
+            sampled_early = true;
+        }
+        k += 1;
+        // Malformed HTTP.
+        let (url, body) = (format!("{base}/api/rollouts"), bad_bodies[k % bad_bodies.len()].to_string());
+        let answer = tokio::task::spawn_blocking(move || {
+            match ureq::post(&url).set("Content-Type", "application/json").send_string(&body) {
+                Ok(resp) => Some(resp.status()),
+                Err(ureq::Error::Status(code, resp)) => {
+                    let v: Value = resp.into_json().unwrap_or(Value::Null);
+                    (v["error"].is_string() && v["detail"].is_string()).then_some(code)
+                }
+                Err(_) => None,
+            }
+        })
+        .await?;
+        r.malformed_requests += 1;
+        match answer {
+            Some(code) if (400..500).contains(&code) => r.malformed_answered += 1,
+            _ => r.unanswered += 1,
+        }
+        // A rollout created, watched for a few frames with a malformed message in between, deleted.
+        let (url, body) = (format!("{base}/api/rollouts"), json!({"robot": robot, "motion": motion, "policy": "zero"}));
+        let created = tokio::task::spawn_blocking(move || ureq::post(&url).send_json(body).ok().and_then(|r| r.into_json::<Value>().ok())).await?;
+        let Some(id) = created.as_ref().and_then(|c| c["id"].as_str()).map(str::to_string) else {
+            r.unanswered += 1;
+            continue;
+        };
+        if let Ok((ws, _)) = tokio_tungstenite::connect_async(format!("{ws_base}/api/rollouts/{id}/ws")).await {
+            let (mut tx, mut rx) = ws.split();
+            tx.send(Message::Text("{\"type\": \"warp\"}".into())).await.ok();
+            r.malformed_ws_messages += 1;
+            let mut frames = 0;
+            let until = Instant::now() + Duration::from_secs(5);
+            while frames < 10 && Instant::now() < until {
+                match tokio::time::timeout(Duration::from_secs(5), rx.next()).await {
+                    Ok(Some(Ok(Message::Text(t)))) => {
+                        let v: Value = serde_json::from_str(&t).unwrap_or(Value::Null);
+                        match v["type"].as_str() {
+                            Some("error") => r.malformed_ws_answered += 1,
+                            Some("frame") => frames += 1,
+                            _ => {}
+                        }
+                    }
+                    Ok(Some(Ok(_))) => {}
+                    _ => break,
+                }
+            }
+            let _ = tx.close().await;
+        } else {
+            r.unanswered += 1;
+        }
+        let url = format!("{base}/api/rollouts/{id}");
+        let deleted = tokio::task::spawn_blocking(move || ureq::delete(&url).call().map(|r| r.status()).ok()).await?;
+        if deleted == Some(204) {
+            r.rollouts_cycled += 1;
+        } else {
+            r.unanswered += 1;
+        }
+        tokio::time::sleep(Duration::from_millis(250)).await;
+    }
+    if !sampled_early {
+        r.rss_mib_early = rss_mib();
+    }
+    r.rss_mib_end = rss_mib();
+    r.rss_growth = r.rss_mib_end / r.rss_mib_early - 1.0;
+    Ok(r)
 }
 
 use crate::rollouts::unix_ms;
@@ -88,6 +204,14 @@ pub fn run(data: DataDir, args: &ViewersArgs) -> Result<()> {
         report.latency_ms_max,
         report.training_sps.map(|s| format!("; training {s:.0} env-steps/s")).unwrap_or_default()
     );
+    if let Some(c) = &report.churn {
+        println!(
+            "churn: {} rollouts created, watched and deleted; {} of {} malformed requests and {} of {} malformed WebSocket \
+             messages answered with an error; {} requests unanswered or 5xx; memory {:.0} MiB early, {:.0} MiB at the end ({:+.1} %)",
+            c.rollouts_cycled, c.malformed_answered, c.malformed_requests, c.malformed_ws_answered, c.malformed_ws_messages,
+            c.unanswered, c.rss_mib_early, c.rss_mib_end, 100.0 * c.rss_growth
+        );
+    }
     Ok(())
 }
 
@@ -160,6 +284,11 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
         let url = format!("ws://{addr}/api/rollouts/{id}/ws");
         viewers.push(tokio::spawn(async move { watch(url, deadline).await }));
     }
+    let churn_task = args.churn.then(|| {
+        // Memory "early": after the first minute, or a sixth of a shorter soak.
+        let early = started + Duration::from_secs_f64((seconds / 6.0).min(60.0));
+        tokio::spawn(churn(base.clone(), format!("ws://{addr}"), args.robot.clone(), args.motion.clone(), deadline, early))
+    });
     let mut latencies = Vec::new();
     let (mut received, mut dropped) = (0u64, 0u64);
     for v in viewers {
@@ -168,6 +297,10 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
         received += rec;
         dropped += drop;
     }
+    let churn = match churn_task {
+        Some(t) => Some(t.await??),
+        None => None,
+    };
     let elapsed = started.elapsed().as_secs_f64();
     let training_sps = train_job.as_ref().and_then(|j| {
         let lines = j.metrics_lines();
@@ -206,6 +339,7 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
         latency_ms_p99: pct(0.99),
         latency_ms_max: latencies.last().copied().unwrap_or(f64::NAN),
         training_sps,
+        churn,
     })
 }
 
