@@ -113,23 +113,29 @@ pub async fn motions_human(
     })))
 }
 
+/// The reference of `motion` on `robot`, retargeted on first use (off the runtime). A clip the robot cannot
+/// follow is 422: with user clips that is the clip's problem, not the server's.
+async fn loaded_reference(state: &AppState, robot_name: &str, motion: &str) -> ApiResult<Arc<crate::references::Loaded>> {
+    let robot = state.robot(robot_name)?.robot.clone();
+    check_id("motion", motion)?;
+    if state.library().get(motion).is_none() {
+        return Err(AppError::not_found(format!("unknown motion '{motion}'")));
+    }
+    let (st, m) = (state.clone(), motion.to_string());
+    tokio::task::spawn_blocking(move || st.inner.references.get(&robot, &m))
+        .await
+        .map_err(|e| AppError::Internal(e.into()))?
+        .map_err(|e| AppError::Unprocessable(format!("cannot retarget '{motion}' onto {robot_name}: {e:#}")))
+}
+
 /// The retargeted reference of a clip on a robot, with its quality report (retargets on first use).
 #[utoipa::path(get, path = "/api/references/{robot}/{motion}", params(("robot" = String, Path), ("motion" = String, Path)),
-    responses((status = 200, description = "{reference, report}"), (status = 404)))]
+    responses((status = 200, description = "{reference, report}"), (status = 404), (status = 422)))]
 pub async fn references_get(
     State(state): State<AppState>,
     Path((robot, motion)): Path<(String, String)>,
 ) -> ApiResult<Json<Value>> {
-    let robot = state.robot(&robot)?.robot.clone();
-    check_id("motion", &motion)?;
-    if state.library().get(&motion).is_none() {
-        return Err(AppError::not_found(format!("unknown motion '{motion}'")));
-    }
-    let st = state.clone();
-    let loaded = tokio::task::spawn_blocking(move || st.inner.references.get(&robot, &motion))
-        .await
-        .map_err(|e| AppError::Internal(e.into()))?
-        .map_err(AppError::Internal)?;
+    let loaded = loaded_reference(&state, &robot, &motion).await?;
     Ok(Json(json!({ "reference": loaded.reference, "report": loaded.report })))
 }
 
@@ -138,21 +144,10 @@ pub async fn references_get(
     responses((status = 200, description = "{robot, motion, report}"), (status = 404), (status = 422)))]
 pub async fn references_report(
     State(state): State<AppState>,
-    Path((robot_name, motion)): Path<(String, String)>,
+    Path((robot, motion)): Path<(String, String)>,
 ) -> ApiResult<Json<Value>> {
-    let robot = state.robot(&robot_name)?.robot.clone();
-    check_id("motion", &motion)?;
-    if state.library().get(&motion).is_none() {
-        return Err(AppError::not_found(format!("unknown motion '{motion}'")));
-    }
-    let st = state.clone();
-    let m = motion.clone();
-    let loaded = tokio::task::spawn_blocking(move || st.inner.references.get(&robot, &m))
-        .await
-        .map_err(|e| AppError::Internal(e.into()))?
-        // A user's clip this robot cannot follow is the clip's problem, not the server's.
-        .map_err(|e| AppError::Unprocessable(format!("cannot retarget '{motion}' onto {robot_name}: {e:#}")))?;
-    Ok(Json(json!({ "robot": robot_name, "motion": motion, "report": loaded.report })))
+    let loaded = loaded_reference(&state, &robot, &motion).await?;
+    Ok(Json(json!({ "robot": robot, "motion": motion, "report": loaded.report })))
 }
 
 #[derive(Debug, Deserialize)]
