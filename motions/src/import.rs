@@ -227,8 +227,6 @@ pub enum ImportError {
     },
     #[error("the skeleton is degenerate: {0}")]
     Degenerate(String),
-    #[error("the up axis must be one of x, y, z, -x, -y, -z")]
-    BadAxis,
     #[error("the length unit must be a positive, finite number of metres, got {0}")]
     BadUnit(f64),
     #[error(transparent)]
@@ -360,7 +358,7 @@ pub fn detect(bvh: &Bvh, options: &ImportOptions) -> Result<ImportReport, Import
     let left_of = |p: &[Vector3<f64>]| p[lhip] - p[rhip];
     let mut up_vec = up_of(&rest);
     let mut left_vec = left_of(&rest);
-    let mut from_rest = axis_aligned(&up_vec);
+    let from_rest = axis_aligned(&up_vec);
     if !from_rest {
         // FK in the file's own axes: up Z and left Y make the axis map the identity.
         let raw = HumanMotion::from_bvh(
@@ -378,7 +376,6 @@ pub fn detect(bvh: &Bvh, options: &ImportOptions) -> Result<ImportReport, Import
         let lefts: Vec<Vector3<f64>> = frames.iter().map(|f| left_of(&f.positions)).collect();
         up_vec = median(&ups);
         left_vec = median(&lefts);
-        from_rest = false;
     }
     let up = match options.up {
         Some(up) => up,
@@ -396,7 +393,7 @@ pub fn detect(bvh: &Bvh, options: &ImportOptions) -> Result<ImportReport, Import
     } else {
         // No clear hip axis: any horizontal axis only turns the whole clip about the vertical.
         let i = (up.index() + 1) % 3;
-        SignedAxis::dominant(&Vector3::from_fn(|k, _| if k == i { 1.0 } else { 0.0 }))
+        SignedAxis::dominant(&Vector3::from_fn(|k, _| f64::from(u8::from(k == i))))
     };
     let axes = FileAxes { up, left };
     let head_height_file = up_vec.dot(&up.vector());
