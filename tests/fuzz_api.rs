@@ -182,6 +182,31 @@ fn urlencode(s: &str) -> String {
         .collect()
 }
 
+type Ws = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>;
+
+fn set_read_timeout(ws: &Ws, timeout: std::time::Duration) {
+    if let tungstenite::stream::MaybeTlsStream::Plain(tcp) = ws.get_ref() {
+        tcp.set_read_timeout(Some(timeout)).expect("read timeout");
+    }
+}
+
+/// Reads every message that has arrived (each a frame, an error reply or the end of an episode), without waiting.
+fn drain(ws: &mut Ws) {
+    set_read_timeout(ws, std::time::Duration::from_millis(1));
+    loop {
+        match ws.read() {
+            Ok(Message::Text(t)) => {
+                let m: Value = serde_json::from_str(&t).expect("json message");
+                assert!(matches!(m["type"].as_str(), Some("frame" | "error" | "end")), "{m}");
+            }
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e)) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => break,
+            Err(e) => panic!("the viewer's stream broke: {e}"),
+        }
+    }
+    set_read_timeout(ws, std::time::Duration::from_secs(60));
+}
+
 #[test]
 fn mutated_requests_and_control_messages_get_documented_answers() {
     let inputs: usize = std::env::var("ICTRL_FUZZ_INPUTS").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000);
@@ -198,9 +223,7 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
     let watched = created["id"].as_str().expect("id").to_string();
     let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{watched}/ws"))).expect("connect");
     // A stream that stops answering fails the test instead of hanging it.
-    if let tungstenite::stream::MaybeTlsStream::Plain(tcp) = ws.get_ref() {
-        tcp.set_read_timeout(Some(std::time::Duration::from_secs(60))).expect("read timeout");
-    }
+    set_read_timeout(&ws, std::time::Duration::from_secs(60));
     let mut ws_sent = 0usize;
 
     for k in 0..inputs {
@@ -236,6 +259,9 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
                 let input = mutate(&controls, &mut rng);
                 ws.send(Message::Text(input.into())).expect("the viewer's socket stays open");
                 ws_sent += 1;
+                // A viewer reads what it is sent: one that floods messages without reading would fill both
+                // directions' buffers (mutated `speed` messages make the stream fast).
+                drain(&mut ws);
             }
         }
         if ws_sent > 0 && ws_sent % 200 == 0 {
