@@ -147,6 +147,9 @@ fn mutate(seeds: &[Value], rng: &mut Rng64) -> String {
     text
 }
 
+/// The largest WebSocket message a viewer may send (docs/API.md, "Limits").
+const MAX_WS_MESSAGE_BYTES: usize = 64 * 1024;
+
 /// Statuses a refused or accepted request may get (docs/API.md); anything else fails the test.
 const DOCUMENTED: &[u16] = &[200, 201, 202, 204, 400, 403, 404, 409, 413, 422, 429];
 
@@ -224,7 +227,7 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
     let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{watched}/ws"))).expect("connect");
     // A stream that stops answering fails the test instead of hanging it.
     set_read_timeout(&ws, std::time::Duration::from_secs(60));
-    let mut ws_sent = 0usize;
+    let (mut ws_sent, mut ws_oversize) = (0usize, 0usize);
 
     for k in 0..inputs {
         match k % 10 {
@@ -257,6 +260,12 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
             }
             _ => {
                 let input = mutate(&controls, &mut rng);
+                if input.len() > MAX_WS_MESSAGE_BYTES {
+                    // Such a message closes the connection, as documented (tested in tests/api.rs); this
+                    // viewer keeps its connection for the rest.
+                    ws_oversize += 1;
+                    continue;
+                }
                 ws.send(Message::Text(input.into())).expect("the viewer's socket stays open");
                 ws_sent += 1;
                 // A viewer reads what it is sent: one that floods messages without reading would fill both
@@ -304,7 +313,7 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
     assert_eq!(s.get("/api/motions").1.as_array().map(Vec::len), Some(39));
     let summary: Map<String, Value> = counts.iter().map(|(c, n)| (c.to_string(), json!(n))).collect();
     eprintln!(
-        "{inputs} mutated inputs ({ws_sent} WebSocket messages) in {:.1} s, answers by status: {}",
+        "{inputs} mutated inputs ({ws_sent} WebSocket messages sent, {ws_oversize} over the 64 KiB limit not sent) in {:.1} s, answers by status: {}",
         started.elapsed().as_secs_f64(),
         Value::Object(summary)
     );
