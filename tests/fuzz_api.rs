@@ -147,6 +147,9 @@ fn mutate(seeds: &[Value], rng: &mut Rng64) -> String {
     text
 }
 
+/// The largest request body the server reads (docs/API.md, "Limits").
+const MAX_BODY_BYTES: usize = 64 * 1024;
+
 /// The largest WebSocket message a viewer may send (docs/API.md, "Limits").
 const MAX_WS_MESSAGE_BYTES: usize = 64 * 1024;
 
@@ -227,12 +230,17 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
     let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{watched}/ws"))).expect("connect");
     // A stream that stops answering fails the test instead of hanging it.
     set_read_timeout(&ws, std::time::Duration::from_secs(60));
-    let (mut ws_sent, mut ws_oversize) = (0usize, 0usize);
+    let (mut ws_sent, mut ws_oversize, mut body_oversize) = (0usize, 0usize, 0usize);
 
     for k in 0..inputs {
         match k % 10 {
             0..=3 => {
                 let input = mutate(&rollouts, &mut rng);
+                if input.len() > MAX_BODY_BYTES {
+                    // Refused with 413, possibly before the body is read (tested in tests/api.rs).
+                    body_oversize += 1;
+                    continue;
+                }
                 let (code, body) = s.post_raw("/api/rollouts", &input);
                 check(k, "POST /api/rollouts", &input, code, &body, &mut counts);
                 if code == 201 {
@@ -242,6 +250,11 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
             }
             4..=6 => {
                 let input = mutate(&jobs, &mut rng);
+                if input.len() > MAX_BODY_BYTES {
+                    // Refused with 413, possibly before the body is read (tested in tests/api.rs).
+                    body_oversize += 1;
+                    continue;
+                }
                 let (code, body) = s.post_raw("/api/jobs", &input);
                 check(k, "POST /api/jobs", &input, code, &body, &mut counts);
                 if code == 201 {
@@ -313,7 +326,8 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
     assert_eq!(s.get("/api/motions").1.as_array().map(Vec::len), Some(39));
     let summary: Map<String, Value> = counts.iter().map(|(c, n)| (c.to_string(), json!(n))).collect();
     eprintln!(
-        "{inputs} mutated inputs ({ws_sent} WebSocket messages sent, {ws_oversize} over the 64 KiB limit not sent) in {:.1} s, answers by status: {}",
+        "{inputs} mutated inputs ({ws_sent} WebSocket messages sent; over the 64 KiB limits, not sent: {body_oversize} \
+         bodies, {ws_oversize} messages) in {:.1} s, answers by status: {}",
         started.elapsed().as_secs_f64(),
         Value::Object(summary)
     );
