@@ -20,7 +20,7 @@ use crate::manifest::{MotionEntry, MotionStats};
 /// Environment variable naming the user motions folder.
 pub const USER_MOTIONS_ENV: &str = "ICTRL_USER_MOTIONS";
 
-/// Largest BVH file accepted, bytes (the largest shipped clip is about 5 MB).
+/// Largest BVH file accepted, bytes (the largest shipped clip, `cmu/13_29.bvh`, is 3,445,367 bytes).
 pub const MAX_BVH_BYTES: usize = 32 * 1024 * 1024;
 
 /// Longest description text, characters.
