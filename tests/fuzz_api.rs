@@ -13,7 +13,8 @@ use std::time::Instant;
 
 use common::{Server, next_json, temp_dir};
 use rand::seq::IndexedRandom;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
+use ictrl_fuzz::mutate;
 use serde_json::{Map, Value, json};
 use tungstenite::Message;
 
@@ -54,97 +55,10 @@ fn motion_query_seeds() -> Vec<Value> {
     vec![json!({"file_name": "walk.bvh", "text": "a walk", "category": "walk", "unit_m": 0.01, "up": "z", "skip_first_frame": true})]
 }
 
-/// A value of any JSON type that breaks assumptions: wrong types, extremes, long or odd strings, deep nesting.
-fn nasty(rng: &mut Rng64) -> Value {
-    match rng.random_range(0..16) {
-        0 => Value::Null,
-        1 => json!(rng.random_bool(0.5)),
-        2 => json!(-1),
-        3 => json!(0),
-        4 => json!(1e308),
-        5 => json!(-1e308),
-        6 => json!(u64::MAX),
-        7 => json!(i64::MIN),
-        8 => json!(""),
-        9 => json!("x".repeat(rng.random_range(100..5000))),
-        10 => json!(["NaN", "inf", "-inf", "1e999", "../../etc/passwd", "δ∞\u{0}", "walk"].choose(rng).copied()),
-        11 => json!(rng.random_range(-1e6..1e6)),
-        12 => {
-            let depth = rng.random_range(1..200);
-            let mut v = json!(1);
-            for _ in 0..depth {
-                v = json!([v]);
-            }
-            v
-        }
-        13 => json!({"legs_deg": nasty_number(rng)}),
-        14 => json!(vec![nasty_number(rng); rng.random_range(0..300)]),
-        _ => json!(nasty_number(rng)),
-    }
-}
-
-fn nasty_number(rng: &mut Rng64) -> Value {
-    [json!(-0.0), json!(1e-320), json!(180.000001), json!(-5), json!(4_294_967_296u64), json!(0.5), json!(1000000)]
-        .choose(rng)
-        .expect("numbers")
-        .clone()
-}
-
-/// One structure-aware edit somewhere in `v`.
-fn mutate_value(v: &mut Value, rng: &mut Rng64, seeds: &[Value]) {
-    match v {
-        Value::Object(map) if !map.is_empty() && rng.random_bool(0.7) => {
-            let keys: Vec<String> = map.keys().cloned().collect();
-            let key = keys.choose(rng).expect("key").clone();
-            match rng.random_range(0..5) {
-                0 => {
-                    map.remove(&key);
-                }
-                1 => {
-                    map.insert(["extra", "kind", "type", "policy", "δ", ""].choose(rng).expect("k").to_string(), nasty(rng));
-                }
-                2 => {
-                    // A value from another request at the same key, or from anywhere.
-                    let other = seeds.choose(rng).and_then(|s| s.get(&key)).cloned().unwrap_or_else(|| nasty(rng));
-                    map.insert(key, other);
-                }
-                _ => mutate_value(map.get_mut(&key).expect("key"), rng, seeds),
-            }
-        }
-        Value::Array(items) if !items.is_empty() && rng.random_bool(0.7) => {
-            let i = rng.random_range(0..items.len());
-            match rng.random_range(0..3) {
-                0 => {
-                    items.remove(i);
-                }
-                1 => {
-                    let copy = items[i].clone();
-                    items.extend(std::iter::repeat_n(copy, rng.random_range(1..50)));
-                }
-                _ => mutate_value(&mut items[i], rng, seeds),
-            }
-        }
-        _ => *v = nasty(rng),
-    }
-}
-
-/// A mutated request text: one to three structural edits, sometimes a text-level edit on top.
+/// A mutated request text (the project's JSON mutator, shared with the file fuzzing in `fuzz/`).
 fn mutate(seeds: &[Value], rng: &mut Rng64) -> String {
-    let mut v = seeds.choose(rng).expect("seed").clone();
-    for _ in 0..rng.random_range(1..=3) {
-        mutate_value(&mut v, rng, seeds);
-    }
-    let mut text = v.to_string();
-    if rng.random_bool(0.15) && !text.is_empty() {
-        let at = rng.random_range(0..text.len());
-        let at = (0..=at).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
-        match rng.random_range(0..3) {
-            0 => text.truncate(at),
-            1 => text.insert_str(at, ["{", "]", "\"", ",", "\\u", "\u{7f}", "null"].choose(rng).expect("s")),
-            _ => text = format!("{text}{text}"),
-        }
-    }
-    text
+    let base = seeds.choose(rng).expect("seed");
+    mutate::json_text(base, seeds, rng)
 }
 
 /// The largest request body the server reads (docs/API.md, "Limits").
@@ -265,7 +179,7 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
             }
             7 => {
                 let mut q = queries[0].clone();
-                mutate_value(&mut q, &mut rng, &queries);
+                mutate::json_value(&mut q, &mut rng, &queries);
                 let query = form_query(&q);
                 let (code, body) = s.post_bytes(&format!("/api/motions?{query}"), b"HIERARCHY\nROOT Hips\n{\n");
                 check(k, "POST /api/motions", &query, code, &body, &mut counts);

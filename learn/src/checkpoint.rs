@@ -264,19 +264,22 @@ pub fn load(run_dir: &Path) -> Result<LoadedCheckpoint> {
 /// Rebuilds the learner of a checkpoint: weights, optimizer state, normalisers, reward scaler and random
 /// streams. `actor` and `critic` are the configs the run uses (from its saved config).
 pub fn restore_ppo(ckpt: &LoadedCheckpoint, actor: &ActorConfig, critic: &CriticConfig) -> Result<Ppo> {
-    let mut ppo = Ppo::new(ckpt.config.ppo.clone(), actor, critic, ckpt.config.seed)?;
     let agent_path = ckpt.dir.join(AGENT_FILE);
     let record = load_record(&agent_path)?;
     let agent = crate::networks::Agent::new(actor, critic, &Device::flex())
         .try_load_record(record)
         .map_err(|e| record_error(&agent_path, e))?;
-    ppo.agent = FusedAgent::from_burn(&agent).map_err(|e| record_error(&agent_path, e))?;
+    let agent = FusedAgent::from_burn(&agent).map_err(|e| record_error(&agent_path, e))?;
+    let mut ppo = Ppo::with_agent(ckpt.config.ppo.clone(), actor, critic, ckpt.config.seed, agent)?;
     ppo.agent.load_optimizer(&ckpt.dir.join(OPTIMIZER_FILE))?;
     let s = &ckpt.state;
     let corrupt = |detail: String| LearnError::CorruptCheckpoint { path: ckpt.dir.join(STATE_FILE), detail };
     if s.actor_norm.dim() != actor.obs_dim || s.critic_norm.dim() != critic.obs_dim {
         return Err(corrupt("normaliser sizes differ from the observation sizes".into()));
     }
+    s.actor_norm.check().map_err(|e| corrupt(format!("actor_norm: {e}")))?;
+    s.critic_norm.check().map_err(|e| corrupt(format!("critic_norm: {e}")))?;
+    s.reward_scaler.check(ckpt.config.ppo.num_envs).map_err(|e| corrupt(format!("reward_scaler: {e}")))?;
     ppo.actor_norm = s.actor_norm.clone();
     ppo.critic_norm = s.critic_norm.clone();
     ppo.reward_scaler = s.reward_scaler.clone();

@@ -31,6 +31,16 @@ use crate::aps::ApsConfig;
 use crate::error::{LearnError, Result};
 use crate::networks::{ActorConfig, CriticConfig};
 
+/// Bounds of a training configuration, far beyond what two or sixteen cores train, so that a config read from
+/// a damaged or hand-edited file cannot ask for memory the machine does not have.
+pub const MAX_ENVS: usize = 4096;
+pub const MAX_STEPS_PER_ENV: usize = 65_536;
+/// Samples per iteration (num_envs × num_steps).
+pub const MAX_BATCH: usize = 1 << 22;
+pub const MAX_EPOCHS: usize = 1000;
+pub const MAX_HIDDEN_SIZE: usize = 8192;
+pub const MAX_HIDDEN_LAYERS: usize = 64;
+
 /// PPO hyper-parameters, with CleanRL's names.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -117,11 +127,14 @@ impl PpoConfig {
 
     pub fn validate(&self) -> Result<()> {
         let bad = |what: String| Err(LearnError::Invalid(what));
-        if self.num_envs == 0 {
-            return bad("num_envs must be at least 1".into());
+        if !(1..=MAX_ENVS).contains(&self.num_envs) {
+            return bad(format!("num_envs must be between 1 and {MAX_ENVS}, got {}", self.num_envs));
         }
-        if self.num_steps == 0 {
-            return bad("num_steps must be at least 1".into());
+        if !(1..=MAX_STEPS_PER_ENV).contains(&self.num_steps) {
+            return bad(format!("num_steps must be between 1 and {MAX_STEPS_PER_ENV}, got {}", self.num_steps));
+        }
+        if self.batch_size() > MAX_BATCH {
+            return bad(format!("num_envs × num_steps must be at most {MAX_BATCH}, got {}", self.batch_size()));
         }
         if self.num_minibatches == 0 || self.num_minibatches > self.batch_size() {
             return bad(format!(
@@ -130,8 +143,8 @@ impl PpoConfig {
                 self.num_minibatches
             ));
         }
-        if self.update_epochs == 0 {
-            return bad("update_epochs must be at least 1".into());
+        if !(1..=MAX_EPOCHS).contains(&self.update_epochs) {
+            return bad(format!("update_epochs must be between 1 and {MAX_EPOCHS}, got {}", self.update_epochs));
         }
         let positive = [
             ("learning_rate", self.learning_rate),
@@ -201,9 +214,9 @@ impl Default for NetworkConfig {
 
 impl NetworkConfig {
     pub fn validate(&self) -> Result<()> {
-        if self.hidden_size == 0 || self.hidden_layers == 0 {
+        if !(1..=MAX_HIDDEN_SIZE).contains(&self.hidden_size) || !(1..=MAX_HIDDEN_LAYERS).contains(&self.hidden_layers) {
             return Err(LearnError::Invalid(format!(
-                "networks need at least one hidden layer of at least one unit, got {} × {}",
+                "networks need 1 to {MAX_HIDDEN_LAYERS} hidden layers of 1 to {MAX_HIDDEN_SIZE} units, got {} × {}",
                 self.hidden_layers, self.hidden_size
             )));
         }

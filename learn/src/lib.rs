@@ -62,4 +62,4 @@ pub use policy::CheckpointPolicy;
 pub use ppo::{IterationStats, Ppo, UpdateStats};
 pub use rollout::{EpisodeRecord, RolloutEnv, StepBatch, TrainEnvs};
 pub use metrics::{METRICS_FILE, MetricsLine, read_metrics};
-pub use trainer::{IterationLog, StopReason, TrainSummary, train};
+pub use trainer::{IterationLog, StopReason, TrainSummary, train, train_with};

@@ -39,6 +39,24 @@ impl RunningMeanStd {
         self.mean.len()
     }
 
+    /// Checks statistics read from a file: equal lengths, finite means, finite non-negative variances and a
+    /// positive count.
+    pub fn check(&self) -> Result<(), String> {
+        if self.var.len() != self.mean.len() {
+            return Err(format!("{} means but {} variances", self.mean.len(), self.var.len()));
+        }
+        if let Some(i) = self.mean.iter().position(|m| !m.is_finite()) {
+            return Err(format!("mean {i} is {} (not a finite number)", self.mean[i]));
+        }
+        if let Some(i) = self.var.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(format!("variance {i} is {} (not a finite non-negative number)", self.var[i]));
+        }
+        if !(self.count.is_finite() && self.count > 0.0) {
+            return Err(format!("count is {} (not a positive number)", self.count));
+        }
+        Ok(())
+    }
+
     /// Merges a batch of `rows.len() / dim` samples (row-major) into the statistics.
     pub fn update(&mut self, rows: &[f32]) {
         let dim = self.dim();
@@ -96,6 +114,15 @@ impl ObsNormalizer {
         self.stats.dim()
     }
 
+    /// Checks a normaliser read from a file (see [`RunningMeanStd::check`]; the clip a positive number).
+    pub fn check(&self) -> Result<(), String> {
+        self.stats.check()?;
+        if !(self.clip.is_finite() && self.clip > 0.0) {
+            return Err(format!("clip is {} (not a positive number)", self.clip));
+        }
+        Ok(())
+    }
+
     /// Adds a batch of observations (row-major, `dim` per row) to the statistics.
     pub fn update(&mut self, rows: &[f32]) {
         self.stats.update(rows);
@@ -135,6 +162,25 @@ pub struct RewardScaler {
 impl RewardScaler {
     pub fn new(num_envs: usize, gamma: f64, clip: f64) -> Self {
         Self { stats: RunningMeanStd::new(1), gamma, clip, returns: vec![0.0; num_envs] }
+    }
+
+    /// Checks a scaler read from a file for `num_envs` environments: its statistics, γ in [0, 1], a positive
+    /// clip and one finite running return per environment.
+    pub fn check(&self, num_envs: usize) -> Result<(), String> {
+        self.stats.check()?;
+        if self.stats.dim() != 1 {
+            return Err(format!("statistics of {} values, not 1", self.stats.dim()));
+        }
+        if !(self.gamma.is_finite() && (0.0..=1.0).contains(&self.gamma)) {
+            return Err(format!("gamma is {} (not between 0 and 1)", self.gamma));
+        }
+        if !(self.clip.is_finite() && self.clip > 0.0) {
+            return Err(format!("clip is {} (not a positive number)", self.clip));
+        }
+        if self.returns.len() != num_envs || !self.returns.iter().all(|r| r.is_finite()) {
+            return Err(format!("{} running returns for {num_envs} environments, or not finite", self.returns.len()));
+        }
+        Ok(())
     }
 
     /// Scales one step's rewards (one per environment) and updates the statistics; `ended[e]` resets the

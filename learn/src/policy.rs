@@ -45,12 +45,15 @@ impl CheckpointPolicy {
             });
         }
         let normalizer: ObsNormalizer = checkpoint::read_json(&policy_dir.join(NORMALIZER_FILE))?;
-        if normalizer.dim() != config.actor.obs_dim || normalizer.stats.var.len() != normalizer.dim() {
+        if normalizer.dim() != config.actor.obs_dim {
             return Err(LearnError::CorruptCheckpoint {
                 path: policy_dir.join(NORMALIZER_FILE),
                 detail: format!("normaliser of size {} for observations of {}", normalizer.dim(), config.actor.obs_dim),
             });
         }
+        normalizer
+            .check()
+            .map_err(|detail| LearnError::CorruptCheckpoint { path: policy_dir.join(NORMALIZER_FILE), detail })?;
         let device = Device::flex();
         let actor_path = policy_dir.join(ACTOR_FILE);
         let record = checkpoint::load_record(&actor_path)?;
@@ -69,8 +72,13 @@ impl CheckpointPolicy {
         let actor =
             a.init(&device).try_load_record(record).map_err(|e| checkpoint::record_error(&actor_path, e))?.valid();
         let name = checkpoint_id(given);
-        let actor = net_from_burn(&actor.mlp)?;
-        Ok(Self { name, dir: policy_dir, config, actor, normalizer })
+        let actor = net_from_burn(&actor.mlp).map_err(|e| checkpoint::record_error(&actor_path, e))?;
+        let policy = Self { name, dir: policy_dir, config, actor, normalizer };
+        // Weights that are finite can still overflow (a damaged exponent): such a network is not a policy.
+        if !policy.act_batch(&vec![0.0; policy.obs_dim()])?.iter().all(|u| u.is_finite()) {
+            return Err(checkpoint::record_error(&actor_path, "its actions are not finite numbers (damaged weights?)"));
+        }
+        Ok(policy)
     }
 
     /// The policy's id: the run (or checkpoint) directory name.

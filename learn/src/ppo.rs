@@ -85,9 +85,20 @@ pub struct IterationStats {
 impl Ppo {
     /// A fresh learner for environments of the given sizes.
     pub fn new(config: PpoConfig, actor: &ActorConfig, critic: &CriticConfig, seed: u64) -> Result<Self> {
+        Self::with_agent(config, actor, critic, seed, FusedAgent::new(actor, critic)?)
+    }
+
+    /// A learner around given weights (a checkpoint's), with fresh statistics and random streams.
+    pub fn with_agent(
+        config: PpoConfig,
+        actor: &ActorConfig,
+        critic: &CriticConfig,
+        seed: u64,
+        agent: FusedAgent,
+    ) -> Result<Self> {
         config.validate()?;
         Ok(Self {
-            agent: FusedAgent::new(actor, critic)?,
+            agent,
             actor_norm: ObsNormalizer::new(actor.obs_dim, config.obs_clip),
             critic_norm: ObsNormalizer::new(critic.obs_dim, config.obs_clip),
             reward_scaler: RewardScaler::new(config.num_envs, config.gamma, config.reward_clip),

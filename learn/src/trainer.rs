@@ -95,8 +95,25 @@ fn obs_dims(config: &TrainConfig, dof: usize) -> (usize, usize) {
     (ObsLayout::actor(v, dof).size(), ObsLayout::critic(v, dof).size())
 }
 
-/// Trains a policy; see the module docs for the arguments.
+/// Trains a policy; see the module docs for the arguments. Loads the config's robot from its data directory.
 pub fn train(
+    config: TrainConfig,
+    tracks: Vec<Arc<Track>>,
+    out_dir: &Path,
+    resume: bool,
+    cancel: Arc<AtomicBool>,
+    progress: impl FnMut(&IterationLog),
+) -> Result<TrainSummary> {
+    config.validate()?;
+    let data = DataDir::resolve(config.data_dir.as_deref())?;
+    let robot = Arc::new(Robot::load(&data, &config.robot)?);
+    let template = Arc::new(RobotTemplate::new(robot)?);
+    train_with(template, config, tracks, out_dir, resume, cancel, progress)
+}
+
+/// [`train`] on a robot already loaded (its name must be the config's robot).
+pub fn train_with(
+    template: Arc<RobotTemplate>,
     config: TrainConfig,
     tracks: Vec<Arc<Track>>,
     out_dir: &Path,
@@ -105,6 +122,13 @@ pub fn train(
     mut progress: impl FnMut(&IterationLog),
 ) -> Result<TrainSummary> {
     config.validate()?;
+    if template.robot.name() != config.robot {
+        return Err(LearnError::Invalid(format!(
+            "the config trains {}, the robot given is {}",
+            config.robot,
+            template.robot.name()
+        )));
+    }
     check_tracks(&config.robot, &tracks)?;
     let motions: Vec<(String, usize)> = tracks.iter().map(|t| (t.motion.clone(), t.len())).collect();
     let motion_ids: Vec<String> = motions.iter().map(|(m, _)| m.clone()).collect();
@@ -114,9 +138,7 @@ pub fn train(
             config.motions, motion_ids
         )));
     }
-    let data = DataDir::resolve(config.data_dir.as_deref())?;
-    let robot = Arc::new(Robot::load(&data, &config.robot)?);
-    let template = Arc::new(RobotTemplate::new(robot.clone())?);
+    let robot = template.robot.clone();
     let dof = robot.dof();
     let joints: Vec<String> = robot.model.joints.iter().map(|j| j.name.clone()).collect();
 

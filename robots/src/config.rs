@@ -203,10 +203,16 @@ impl SolverSettings {
 impl RobotConfig {
     /// The shipped config of robot `name`.
     pub fn builtin(name: &str) -> Result<Self> {
-        let Some((_, text)) = CONFIGS.iter().find(|(n, _)| n.eq_ignore_ascii_case(name)) else {
-            return Err(RobotError::UnknownRobot { name: name.to_string(), known: robot_names().join(", ") });
-        };
-        Self::from_toml(name, text)
+        Self::from_toml(name, Self::builtin_text(name)?)
+    }
+
+    /// The TOML text of robot `name`'s shipped config.
+    pub fn builtin_text(name: &str) -> Result<&'static str> {
+        CONFIGS
+            .iter()
+            .find(|(n, _)| n.eq_ignore_ascii_case(name))
+            .map(|(_, text)| *text)
+            .ok_or_else(|| RobotError::UnknownRobot { name: name.to_string(), known: robot_names().join(", ") })
     }
 
     /// Parses a config from TOML text.

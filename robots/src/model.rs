@@ -138,12 +138,22 @@ impl KinematicModel {
             return Err(urdf_err("file not found".into()));
         }
         let text = std::fs::read_to_string(urdf_path).map_err(|e| urdf_err(e.to_string()))?;
-        let urdf = urdf_rs::read_from_string(&text).map_err(|e| urdf_err(format!("not a valid URDF: {e}")))?;
+        Self::from_urdf_text(&text, urdf_path, config)
+    }
+
+    /// Like [`Self::from_urdf`] for URDF text already read; `urdf_path` names it in errors and is where mesh
+    /// paths are resolved from.
+    pub fn from_urdf_text(text: &str, urdf_path: &Path, config: &RobotConfig) -> Result<Self> {
+        let urdf = urdf_rs::read_from_string(text).map_err(|e| RobotError::Urdf {
+            path: urdf_path.to_path_buf(),
+            detail: format!("not a valid URDF: {e}"),
+        })?;
         Self::from_parsed(&urdf, urdf_path, config)
     }
 
     fn from_parsed(urdf: &urdf_rs::Robot, urdf_path: &Path, config: &RobotConfig) -> Result<Self> {
         let structure = |detail: String| RobotError::UrdfStructure { path: urdf_path.to_path_buf(), detail };
+        check_numbers(urdf).map_err(structure)?;
         let urdf_dir = urdf_path.parent().unwrap_or(Path::new("."));
 
         // Tree structure: find the root (the one link that is no joint's child) and order links by BFS.
@@ -229,7 +239,8 @@ impl KinematicModel {
                                     Some(o) => (o.lower_rad, o.upper_rad, o.effort_nm, o.velocity_rad_s),
                                     None => (j.limit.lower, j.limit.upper, j.limit.effort, j.limit.velocity),
                                 };
-                            if !(lower_rad < upper_rad) || !(effort_nm > 0.0) {
+                            let finite = [lower_rad, upper_rad, effort_nm, velocity_rad_s].iter().all(|x| x.is_finite());
+                            if !finite || !(lower_rad < upper_rad) || !(effort_nm > 0.0) || velocity_rad_s < 0.0 {
                                 return Err(structure(format!(
                                     "actuated joint '{}' has unusable limits (lower {lower_rad}, upper {upper_rad}, \
                                      effort {effort_nm}); give joint_overrides in the robot config",
@@ -326,6 +337,43 @@ impl KinematicModel {
         }
         (lo, hi)
     }
+}
+
+/// Every number the model uses is finite, masses and inertia diagonals are non-negative and shape sizes and
+/// mesh scales positive; `Err` names the link or joint and the value.
+fn check_numbers(urdf: &urdf_rs::Robot) -> std::result::Result<(), String> {
+    let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
+    let pose_ok = |p: &urdf_rs::Pose| finite(&p.xyz.0) && finite(&p.rpy.0);
+    for j in &urdf.joints {
+        if !pose_ok(&j.origin) || !finite(&j.axis.xyz.0) {
+            return Err(format!("joint '{}' has an origin or axis that is not finite", j.name));
+        }
+    }
+    for l in &urdf.links {
+        let m = &l.inertial;
+        let i = &m.inertia;
+        if !pose_ok(&m.origin) || !finite(&[m.mass.value, i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz]) {
+            return Err(format!("link '{}' has an inertial that is not finite", l.name));
+        }
+        if m.mass.value < 0.0 || i.ixx < 0.0 || i.iyy < 0.0 || i.izz < 0.0 {
+            return Err(format!("link '{}' has a negative mass or inertia ({} kg)", l.name, m.mass.value));
+        }
+        let geometries = l.collision.iter().map(|c| (&c.origin, &c.geometry)).chain(l.visual.iter().map(|v| (&v.origin, &v.geometry)));
+        for (origin, geometry) in geometries {
+            let sizes: Vec<f64> = match geometry {
+                urdf_rs::Geometry::Box { size } => size.0.to_vec(),
+                urdf_rs::Geometry::Cylinder { radius, length } | urdf_rs::Geometry::Capsule { radius, length } => {
+                    vec![*radius, *length]
+                }
+                urdf_rs::Geometry::Sphere { radius } => vec![*radius],
+                urdf_rs::Geometry::Mesh { scale, .. } => scale.map(|s| s.0.to_vec()).unwrap_or_default(),
+            };
+            if !pose_ok(origin) || !sizes.iter().all(|x| x.is_finite() && *x > 0.0) {
+                return Err(format!("link '{}' has a shape whose origin or sizes are not finite and positive", l.name));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A URDF origin (xyz, roll-pitch-yaw about fixed axes) as an isometry.

@@ -36,6 +36,16 @@ impl Robot {
     pub fn from_config(data: &DataDir, config: RobotConfig) -> Result<Self> {
         let urdf_path: PathBuf = data.robots_dir().join(&config.urdf);
         let model = KinematicModel::from_urdf(&urdf_path, &config)?;
+        Self::from_model(config, model)
+    }
+
+    /// A robot from its config and URDF text (read from elsewhere; `urdf_path` is where its meshes are found).
+    pub fn from_urdf_text(config: RobotConfig, urdf_path: &std::path::Path, urdf_text: &str) -> Result<Self> {
+        let model = KinematicModel::from_urdf_text(urdf_text, urdf_path, &config)?;
+        Self::from_model(config, model)
+    }
+
+    fn from_model(config: RobotConfig, model: KinematicModel) -> Result<Self> {
         let mut default_q_rad = vec![0.0; model.dof()];
         for (joint, q) in &config.default_pose {
             let Some(i) = model.joint_index(joint) else {

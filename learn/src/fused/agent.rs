@@ -133,6 +133,9 @@ impl FusedAgent {
         let (actor_shape, actor_mlp) = flatten_mlp(&agent.actor.mlp, &mut ids)?;
         ids.push(agent.actor.log_std.id);
         let log_std = values(agent.actor.log_std.val())?;
+        if !log_std.iter().all(|x| x.is_finite()) {
+            return Err(LearnError::Invalid("the actor's log_std is not finite".into()));
+        }
         if log_std.len() != actor_shape.output_dim() {
             return Err(LearnError::Invalid(format!(
                 "log_std of {} values for {} actions",
@@ -287,6 +290,9 @@ impl FusedAgent {
                     if data.len() != n {
                         return Err(corrupt(format!("{name} has {} values, the parameter {n}", data.len())));
                     }
+                    if !data.iter().all(|x| x.is_finite() && (leaf == "moment_1" || *x >= 0.0)) {
+                        return Err(corrupt(format!("{name} holds values that are not finite (or a negative second moment)")));
+                    }
                     into.extend(data);
                     Ok(())
                 };
@@ -362,6 +368,9 @@ fn flatten_mlp(m: &Mlp, ids: &mut Vec<ParamId>) -> Result<(MlpShape, Vec<f32>)> 
         ids.push(bias.id);
         flat.extend(values(layer.weight.val())?);
         flat.extend(values(bias.val())?);
+    }
+    if let Some(i) = flat.iter().position(|x| !x.is_finite()) {
+        return Err(LearnError::Invalid(format!("weight {i} of the network is {} (not a finite number)", flat[i])));
     }
     Ok((shape, flat))
 }

@@ -107,7 +107,8 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-fn sha256_hex(bytes: &[u8]) -> String {
+/// SHA-256 of `bytes` in lowercase hex (the cache's checksums and keys).
+pub fn sha256_hex(bytes: &[u8]) -> String {
     hex(&Sha256::digest(bytes))
 }
 
@@ -261,6 +262,18 @@ pub fn load_or_retarget_traced(
     })
 }
 
+/// Reads and checks the cache file at `path` as the entry for `key` (the key [`load_or_retarget`] computes
+/// from its inputs), `robot`, `clip_id` and `retargeter`; `Err` says why it cannot be used.
+pub fn read_cached(
+    path: &Path,
+    key: &str,
+    robot: &Robot,
+    clip_id: &str,
+    retargeter: &dyn Retargeter,
+) -> std::result::Result<(ReferenceMotion, RetargetReport), CacheOutcome> {
+    read_entry(path, key, robot, clip_id, &retargeter.tag()).map(|p| (p.reference, p.report))
+}
+
 /// Reads and checks one cache file; `Err` says why it cannot be used.
 fn read_entry(
     path: &Path,
@@ -279,7 +292,8 @@ fn read_entry(
     let (header_line, payload_text) = text
         .split_once('\n')
         .ok_or_else(|| corrupt("no header line"))?;
-    let header: Header = serde_json::from_str(header_line).map_err(|_| corrupt("bad header"))?;
+    let header: Header =
+        serde_json::from_str(header_line).map_err(|e| CacheOutcome::Corrupt(format!("bad header: {e}")))?;
     if header.format != FORMAT || header.format_version != FORMAT_VERSION {
         return Err(corrupt("unknown format"));
     }
@@ -290,7 +304,7 @@ fn read_entry(
         return Err(corrupt("checksum mismatch"));
     }
     let payload: Payload =
-        serde_json::from_str(payload_text).map_err(|_| corrupt("bad payload JSON"))?;
+        serde_json::from_str(payload_text).map_err(|e| CacheOutcome::Corrupt(format!("bad payload JSON: {e}")))?;
     payload
         .reference
         .check(robot)

@@ -55,7 +55,7 @@ use crate::human::HumanMotion;
 
 pub use cache::{
     CACHE_ENV, CacheOutcome, Cached, cache_dir_from, cache_path, default_cache_dir,
-    load_or_retarget, load_or_retarget_traced,
+    load_or_retarget, load_or_retarget_traced, read_cached, sha256_hex,
 };
 pub use contact::ContactThresholds;
 pub use error::{Result, RetargetError};

@@ -219,8 +219,8 @@ impl ReferenceMotion {
                 right_foot_pos_world_m: foot(robot.right_foot_link),
                 contacts: poses.contacts[k],
             };
-            if !frame_is_finite(&frame) {
-                return Err(RetargetError::NotFinite { frame: k });
+            if let Some(problem) = frame_problem(&frame) {
+                return Err(invalid(format!("frame {k} {problem}")));
             }
             frames.push(frame);
         }
@@ -279,23 +279,29 @@ impl ReferenceMotion {
         if self.joint_names != names {
             return Err(invalid("joint names differ from the robot's".into()));
         }
-        if self.frames.is_empty() || !(self.fps.is_finite() && self.fps > 0.0) {
-            return Err(invalid("no frames or a bad frame rate".into()));
+        if self.frames.is_empty() || !(self.fps.is_finite() && (1.0..=1000.0).contains(&self.fps)) {
+            return Err(invalid(format!("no frames or a frame rate outside 1-1000 Hz ({} frames, {} Hz)", self.frames.len(), self.fps)));
         }
         for (k, f) in self.frames.iter().enumerate() {
             if f.q_ref_rad.len() != names.len() || f.qd_ref_rad_s.len() != names.len() {
                 return Err(invalid(format!("frame {k} has the wrong number of joints")));
             }
-            if !frame_is_finite(f) {
-                return Err(invalid(format!("frame {k} is not finite")));
+            if let Some(problem) = frame_problem(f) {
+                return Err(invalid(format!("frame {k} {problem}")));
             }
         }
         Ok(())
     }
 }
 
-fn frame_is_finite(f: &ReferenceFrame) -> bool {
-    f.q_ref_rad
+/// Largest magnitude of any value of a reference frame (m, rad, m/s, rad/s): far beyond any human motion, small
+/// enough that the observations and rewards computed from it stay finite.
+pub const MAX_FRAME_MAGNITUDE: f64 = 1e4;
+
+/// What makes a frame unusable: a value that is not finite or beyond [`MAX_FRAME_MAGNITUDE`], or a root
+/// orientation that is not a unit quaternion.
+fn frame_problem(f: &ReferenceFrame) -> Option<String> {
+    let values = || f.q_ref_rad
         .iter()
         .chain(&f.qd_ref_rad_s)
         .chain(&f.root_pos_world_m)
@@ -306,6 +312,16 @@ fn frame_is_finite(f: &ReferenceFrame) -> bool {
         .chain(&f.root_angvel_root_rad_s)
         .chain(&f.left_foot_pos_world_m)
         .chain(&f.right_foot_pos_world_m)
-        .chain(std::iter::once(&f.torso_height_m))
-        .all(|v| v.is_finite())
+        .chain(std::iter::once(&f.torso_height_m));
+    if !values().all(|v| v.is_finite()) {
+        return Some("is not finite".into());
+    }
+    if let Some(v) = values().find(|v| v.abs() > MAX_FRAME_MAGNITUDE) {
+        return Some(format!("holds {v:e}, beyond ±{MAX_FRAME_MAGNITUDE:e}"));
+    }
+    let norm = f.root_quat_wxyz.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if (norm - 1.0).abs() > 1e-3 {
+        return Some(format!("has a root orientation that is not a unit quaternion (norm {norm})"));
+    }
+    None
 }

@@ -62,6 +62,8 @@ pub struct ChurnReport {
     pub rss_mib_end: f64,
     /// `rss_mib_end / rss_mib_early - 1`.
     pub rss_growth: f64,
+    /// Resident memory every 30 s: [seconds since the start, MiB].
+    pub rss_mib_series: Vec<[f64; 2]>,
 }
 
 /// Resident memory of this process, MiB (Linux; NaN elsewhere).
@@ -84,7 +86,13 @@ async fn churn(base: String, ws_base: String, robot: String, motion: String, dea
         "{\"robot\": \"../etc\", \"motion\": \"cmu_07_01\"}",
     ];
     let mut k = 0usize;
+    let started = Instant::now();
+    let mut next_sample = started;
     while Instant::now() < deadline {
+        if Instant::now() >= next_sample {
+            r.rss_mib_series.push([started.elapsed().as_secs_f64().round(), rss_mib()]);
+            next_sample += Duration::from_secs(30);
+        }
         if !sampled_early && Instant::now() >= early {
             r.rss_mib_early = rss_mib();
             sampled_early = true;
