@@ -297,11 +297,11 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
         let early = started + Duration::from_secs_f64((seconds / 6.0).min(60.0));
         tokio::spawn(churn(base.clone(), format!("ws://{addr}"), args.robot.clone(), args.motion.clone(), deadline, early))
     });
-    let mut latencies = Vec::new();
+    let mut latencies = Latencies::new();
     let (mut received, mut dropped) = (0u64, 0u64);
     for v in viewers {
         let (lat, rec, drop) = v.await??;
-        latencies.extend(lat);
+        latencies.merge(&lat);
         received += rec;
         dropped += drop;
     }
@@ -323,14 +323,7 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
         j.cancel();
     }
     server.abort();
-    latencies.sort_by(f64::total_cmp);
-    let pct = |q: f64| {
-        if latencies.is_empty() {
-            f64::NAN
-        } else {
-            latencies[((latencies.len() - 1) as f64 * q).round() as usize]
-        }
-    };
+    let pct = |q: f64| latencies.quantile(q);
     Ok(ViewersReport {
         robot: args.robot.clone(),
         motion: args.motion.clone(),
@@ -345,18 +338,74 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
         latency_ms_p50: pct(0.5),
         latency_ms_p90: pct(0.9),
         latency_ms_p99: pct(0.99),
-        latency_ms_max: latencies.last().copied().unwrap_or(f64::NAN),
+        latency_ms_max: latencies.max(),
         training_sps,
         churn,
     })
 }
 
+/// Frame latencies (ms) as a histogram allocated once, so that the clients' memory does not grow with the
+/// frames they count (the soak's memory figure is the server's): bins 1 % wide from 1 µs to 100 s, so
+/// quantiles read to within 1 %; the maximum is kept exactly.
+struct Latencies {
+    counts: Vec<u64>,
+    n: u64,
+    max: f64,
+}
+
+impl Latencies {
+    const LOWEST_MS: f64 = 1e-3;
+    const RATIO: f64 = 1.01;
+    const BINS: usize = 1855; // ln(1e8) / ln(1.01) ≈ 1851, plus the bin below the lowest and the overflow
+
+    fn new() -> Self {
+        Self { counts: vec![0; Self::BINS], n: 0, max: f64::NAN }
+    }
+
+    fn record(&mut self, ms: f64) {
+        let bin = if ms.is_nan() || ms <= Self::LOWEST_MS {
+            0
+        } else {
+            ((ms / Self::LOWEST_MS).ln() / Self::RATIO.ln()) as usize + 1
+        };
+        self.counts[bin.min(Self::BINS - 1)] += 1;
+        self.n += 1;
+        self.max = self.max.max(ms);
+    }
+
+    fn merge(&mut self, other: &Self) {
+        self.counts.iter_mut().zip(&other.counts).for_each(|(a, b)| *a += b);
+        self.n += other.n;
+        self.max = self.max.max(other.max);
+    }
+
+    /// The upper edge of the bin holding the `q` quantile (NaN without samples).
+    fn quantile(&self, q: f64) -> f64 {
+        if self.n == 0 {
+            return f64::NAN;
+        }
+        let rank = ((self.n - 1) as f64 * q).round() as u64;
+        let mut seen = 0;
+        for (bin, &c) in self.counts.iter().enumerate() {
+            seen += c;
+            if seen > rank {
+                return (Self::LOWEST_MS * Self::RATIO.powi(bin as i32)).min(self.max);
+            }
+        }
+        self.max
+    }
+
+    fn max(&self) -> f64 {
+        self.max
+    }
+}
+
 /// One viewer: reads frames until `deadline`, restarting the rollout whenever it ends. Returns the
 /// latencies (ms), frames received and frames missed.
-async fn watch(url: String, deadline: Instant) -> Result<(Vec<f64>, u64, u64)> {
+async fn watch(url: String, deadline: Instant) -> Result<(Latencies, u64, u64)> {
     let (ws, _) = tokio_tungstenite::connect_async(&url).await.with_context(|| format!("connecting {url}"))?;
     let (mut tx, mut rx) = ws.split();
-    let (mut latencies, mut received, mut dropped) = (Vec::new(), 0u64, 0u64);
+    let (mut latencies, mut received, mut dropped) = (Latencies::new(), 0u64, 0u64);
     let mut last_frame: Option<u64> = None;
     loop {
         let Some(left) = deadline.checked_duration_since(Instant::now()) else { break };
@@ -371,7 +420,7 @@ async fn watch(url: String, deadline: Instant) -> Result<(Vec<f64>, u64, u64)> {
             Some("frame") => {
                 received += 1;
                 if let Some(sent) = v["wall_ms"].as_f64() {
-                    latencies.push(now - sent);
+                    latencies.record(now - sent);
                 }
                 let frame = v["frame"].as_u64().unwrap_or(0);
                 if let Some(last) = last_frame
@@ -390,4 +439,35 @@ async fn watch(url: String, deadline: Instant) -> Result<(Vec<f64>, u64, u64)> {
     }
     let _ = tx.close().await;
     Ok((latencies, received, dropped))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Latencies;
+
+    /// Quantiles of the histogram are within its 1 % bins of the exact ones, merged or not.
+    #[test]
+    fn latency_quantiles_match_the_sorted_samples_within_a_bin() {
+        let mut x = 0.123_f64;
+        let samples: Vec<f64> = (0..20_000)
+            .map(|_| {
+                x = (x * 3.7 + 0.31).fract();
+                0.05 + 200.0 * x * x * x
+            })
+            .collect();
+        let (mut a, mut b) = (Latencies::new(), Latencies::new());
+        for (i, &s) in samples.iter().enumerate() {
+            if i % 2 == 0 { a.record(s) } else { b.record(s) }
+        }
+        a.merge(&b);
+        let mut sorted = samples.clone();
+        sorted.sort_by(f64::total_cmp);
+        for q in [0.0, 0.5, 0.9, 0.99, 1.0] {
+            let exact = sorted[((sorted.len() - 1) as f64 * q).round() as usize];
+            let got = a.quantile(q);
+            assert!(got >= exact * 0.999 && got <= exact * 1.011, "q {q}: {got} vs {exact}");
+        }
+        assert_eq!(a.max(), sorted[sorted.len() - 1]);
+        assert!(Latencies::new().quantile(0.5).is_nan());
+    }
 }
