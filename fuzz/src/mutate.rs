@@ -235,9 +235,9 @@ pub fn bytes(data: &[u8], rng: &mut impl Rng) -> Vec<u8> {
                 let value: u64 = *[0, 1, u64::from(u32::MAX), u64::MAX, 1 << 40, 0x7fff_ffff].choose(rng).unwrap_or(&0);
                 let width = if rng.random_bool(0.5) { 4 } else { 8 };
                 let le = value.to_le_bytes();
-                for k in 0..width {
+                for (k, byte) in le.iter().take(width).enumerate() {
                     if let Some(b) = out.get_mut(at + k) {
-                        *b = le[k];
+                        *b = *byte;
                     }
                 }
             }

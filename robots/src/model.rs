@@ -240,7 +240,7 @@ impl KinematicModel {
                                     None => (j.limit.lower, j.limit.upper, j.limit.effort, j.limit.velocity),
                                 };
                             let finite = [lower_rad, upper_rad, effort_nm, velocity_rad_s].iter().all(|x| x.is_finite());
-                            if !finite || !(lower_rad < upper_rad) || !(effort_nm > 0.0) || velocity_rad_s < 0.0 {
+                            if !finite || lower_rad >= upper_rad || effort_nm <= 0.0 || velocity_rad_s < 0.0 {
                                 return Err(structure(format!(
                                     "actuated joint '{}' has unusable limits (lower {lower_rad}, upper {upper_rad}, \
                                      effort {effort_nm}); give joint_overrides in the robot config",
