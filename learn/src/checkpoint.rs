@@ -266,7 +266,7 @@ pub fn load(run_dir: &Path) -> Result<LoadedCheckpoint> {
 pub fn restore_ppo(ckpt: &LoadedCheckpoint, actor: &ActorConfig, critic: &CriticConfig) -> Result<Ppo> {
     let agent_path = ckpt.dir.join(AGENT_FILE);
     let record = load_record(&agent_path)?;
-    let agent = crate::networks::Agent::new(actor, critic, &Device::flex())
+    let agent = crate::networks::Agent::for_record(actor, critic, &Device::flex())
         .try_load_record(record)
         .map_err(|e| record_error(&agent_path, e))?;
     let agent = FusedAgent::from_burn(&agent).map_err(|e| record_error(&agent_path, e))?;

@@ -21,7 +21,7 @@
 //! network is reproducible whatever else runs in the process (burn's device RNG is global).
 
 use burn::module::{Module, Param};
-use burn::nn::{Linear, LinearConfig};
+use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use burn::tensor::activation::elu;
@@ -61,6 +61,19 @@ impl Mlp {
         }
         let output = orthogonal_linear(d_in, d_output, output_gain, rng, device);
         Self { hidden, output }
+    }
+
+    /// The same shape with zero weights and biases: a shell for a checkpoint's record to fill. Loading a
+    /// policy through it skips the orthogonal draw, which costs more than reading the record.
+    fn zeros(d_input: usize, d_output: usize, hidden_size: usize, hidden_layers: usize, device: &Device) -> Self {
+        let zero = |d_in, d_out| LinearConfig::new(d_in, d_out).with_initializer(Initializer::Zeros).init(device);
+        let mut hidden = Vec::with_capacity(hidden_layers);
+        let mut d_in = d_input;
+        for _ in 0..hidden_layers {
+            hidden.push(zero(d_in, hidden_size));
+            d_in = hidden_size;
+        }
+        Self { hidden, output: zero(d_in, d_output) }
     }
 
     /// # Shapes
@@ -123,6 +136,15 @@ impl ActorConfig {
         let log_std = vec![self.init_log_std as f32; self.action_dim];
         Actor { mlp, log_std: Param::from_data(TensorData::new(log_std, [self.action_dim]), device) }
     }
+
+    /// An actor of this shape with zero parameters, to load a record into (see [`Mlp::zeros`]).
+    pub fn init_for_record(&self, device: &Device) -> Actor {
+        let mlp = Mlp::zeros(self.obs_dim, self.action_dim, self.hidden_size, self.hidden_layers, device);
+        Actor {
+            mlp,
+            log_std: Param::from_data(TensorData::new(vec![0.0f32; self.action_dim], [self.action_dim]), device),
+        }
+    }
 }
 
 impl Actor {
@@ -183,6 +205,11 @@ impl CriticConfig {
         let mut rng = ChaCha8Rng::seed_from_u64(self.init_seed);
         Critic { mlp: Mlp::new(self.obs_dim, 1, self.hidden_size, self.hidden_layers, 1.0, &mut rng, device) }
     }
+
+    /// A critic of this shape with zero parameters, to load a record into (see [`Mlp::zeros`]).
+    pub fn init_for_record(&self, device: &Device) -> Critic {
+        Critic { mlp: Mlp::zeros(self.obs_dim, 1, self.hidden_size, self.hidden_layers, device) }
+    }
 }
 
 impl Critic {
@@ -205,6 +232,11 @@ pub struct Agent {
 impl Agent {
     pub fn new(actor: &ActorConfig, critic: &CriticConfig, device: &Device) -> Self {
         Self { actor: actor.init(device), critic: critic.init(device) }
+    }
+
+    /// Both networks with zero parameters, to load a record into (see [`Mlp::zeros`]).
+    pub fn for_record(actor: &ActorConfig, critic: &CriticConfig, device: &Device) -> Self {
+        Self { actor: actor.init_for_record(device), critic: critic.init_for_record(device) }
     }
 }
 
@@ -312,5 +344,28 @@ mod tests {
         let a: Vec<f32> = cfg.init(&device).mlp.hidden[0].weight.val().into_data().try_into_vec().expect("f32");
         let b: Vec<f32> = cfg.init(&device).mlp.hidden[0].weight.val().into_data().try_into_vec().expect("f32");
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_record_loaded_into_the_zero_shell_is_the_network_saved() {
+        let device = Device::flex();
+        let actor = ActorConfig::new(6, 2).with_hidden_size(8).with_hidden_layers(2).with_init_seed(3);
+        let critic = CriticConfig::new(7).with_hidden_size(8).with_hidden_layers(2).with_init_seed(4);
+        let saved = Agent::new(&actor, &critic, &device);
+        let params = |agent: &Agent| -> Vec<f32> {
+            let mut out = Vec::new();
+            for mlp in [&agent.actor.mlp, &agent.critic.mlp] {
+                for layer in mlp.hidden.iter().chain([&mlp.output]) {
+                    out.extend(to_vec(layer.weight.val()).expect("weights"));
+                    out.extend(to_vec(layer.bias.as_ref().expect("bias").val()).expect("bias"));
+                }
+            }
+            out.extend(to_vec(agent.actor.log_std()).expect("log_std"));
+            out
+        };
+        let shell = Agent::for_record(&actor, &critic, &device);
+        assert!(params(&shell).iter().all(|&x| x == 0.0));
+        let loaded = shell.load_record(saved.clone().into_record());
+        assert_eq!(params(&loaded), params(&saved));
     }
 }

@@ -70,7 +70,7 @@ impl CheckpointPolicy {
             });
         }
         let actor =
-            a.init(&device).try_load_record(record).map_err(|e| checkpoint::record_error(&actor_path, e))?.valid();
+            a.init_for_record(&device).try_load_record(record).map_err(|e| checkpoint::record_error(&actor_path, e))?.valid();
         let name = checkpoint_id(given);
         let actor = net_from_burn(&actor.mlp).map_err(|e| checkpoint::record_error(&actor_path, e))?;
         let policy = Self { name, dir: policy_dir, config, actor, normalizer };
