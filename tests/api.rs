@@ -167,6 +167,36 @@ fn rollout_streams_frames_takes_live_delta_and_records() {
     assert_eq!(s.get(&format!("/api/rollouts/{id}")).0, 404);
 }
 
+/// However slow the speed (anything from 0 to 100 is accepted), a session still answers its viewer at once:
+/// it waits for its next frame on its control channel. It used to sleep until the frame was due, deaf to a
+/// faster speed or a stop for as long as that took, and a speed of 1e-300 made the due time overflow and killed
+/// the session (found by the million-input API fuzz).
+#[test]
+fn a_rollout_at_a_vanishing_speed_still_answers_its_viewer() {
+    let s = Server::start(&[]);
+    let (code, created) =
+        s.post("/api/rollouts", &json!({"robot": "bruce", "motion": "cmu_07_01", "policy": "zero", "speed": 1e-9}));
+    assert_eq!(code, 201, "{created}");
+    let id = created["id"].as_str().expect("id").to_string();
+    let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{id}/ws"))).expect("connect");
+    if let tungstenite::stream::MaybeTlsStream::Plain(tcp) = ws.get_ref() {
+        // A stream that stops answering fails the test instead of hanging it.
+        tcp.set_read_timeout(Some(Duration::from_secs(20))).expect("read timeout");
+    }
+    assert_eq!(next_json(&mut ws)["type"], "frame", "the first frame is due at once");
+    for speed in [1e-300, 5e-324, 4.0] {
+        ws.send(Message::Text(json!({"type": "speed", "speed": speed}).to_string().into())).expect("send");
+    }
+    // At speed 4 the frames come 240 a second (PD alone keeps BRUCE up for more than 20 steps of this clip).
+    for _ in 0..20 {
+        let m = next_json(&mut ws);
+        assert_eq!(m["type"], "frame", "{m}");
+    }
+    let (_, status) = s.get(&format!("/api/rollouts/{id}"));
+    assert_eq!(status["status"]["state"], "running", "{status}");
+    assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
+}
+
 /// A robot's library policy (the checkpoint `<robot>-library`) is marked in the listing and plays when a
 /// rollout names no policy; a robot without one plays the reference only.
 #[test]

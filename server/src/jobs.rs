@@ -395,12 +395,7 @@ impl Jobs {
                     JobSpec::Eval(e) => run_eval(&j, &st, e, &motions),
                 }));
                 let result = run.unwrap_or_else(|panic| {
-                    let what = panic
-                        .downcast_ref::<String>()
-                        .cloned()
-                        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                        .unwrap_or_default();
-                    Err(anyhow::anyhow!("internal error: the job panicked ({what})"))
+                    Err(anyhow::anyhow!("internal error: the job panicked ({})", crate::panic_text(&panic)))
                 });
                 j.finish(result);
             })

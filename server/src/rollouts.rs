@@ -91,6 +91,62 @@ fn de_delta<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
+/// How often a paused or ended session looks at its control channel, and the longest single wait for a frame.
+const IDLE_POLL: Duration = Duration::from_millis(50);
+
+/// A session that falls this far behind its clock (a slow machine) restarts the clock rather than sprint.
+const MAX_LAG: Duration = Duration::from_millis(250);
+
+/// Pacing at real time × speed: frame `k` after the clock started is due `k · dt / speed` later. Any speed in
+/// the accepted range works, however small (a due time beyond what an `Instant` can hold is never reached).
+struct Pace {
+    dt_s: f64,
+    clock: Instant,
+    frames: u64,
+}
+
+impl Pace {
+    fn new(dt_s: f64) -> Self {
+        Self { dt_s, clock: Instant::now(), frames: 0 }
+    }
+
+    /// Counts from now (after a restart, a seek or a change of speed).
+    fn restart(&mut self) {
+        self.clock = Instant::now();
+        self.frames = 0;
+    }
+
+    /// When the next frame is due; `None` when it has no due time (speed 0: as fast as it can), or one too far
+    /// away to represent.
+    fn due(&self, speed: f64) -> Option<Instant> {
+        if speed <= 0.0 {
+            return None;
+        }
+        Duration::try_from_secs_f64(self.frames as f64 * self.dt_s / speed).ok().and_then(|d| self.clock.checked_add(d))
+    }
+
+    /// How long to wait before the next frame: `None` when it is due now.
+    fn until_due(&self, speed: f64) -> Option<Duration> {
+        if speed <= 0.0 {
+            return None;
+        }
+        match self.due(speed) {
+            Some(due) => due.checked_duration_since(Instant::now()).filter(|d| !d.is_zero()),
+            None => Some(Duration::MAX),
+        }
+    }
+
+    /// After a frame was sent.
+    fn stepped(&mut self, speed: f64) {
+        self.frames += 1;
+        if let Some(due) = self.due(speed)
+            && Instant::now().checked_duration_since(due).is_some_and(|late| late > MAX_LAG)
+        {
+            self.restart();
+        }
+    }
+}
+
 /// Internal messages to the session thread.
 pub enum Command {
     Start,
@@ -169,14 +225,19 @@ impl Session {
         });
         let s = session.clone();
         std::thread::Builder::new().name(format!("rollout-{}", session.id)).spawn(move || {
-            if let Err(e) = s.run(env, inputs, rx) {
-                tracing::warn!("rollout {} failed: {e:#}", s.id);
-                if let Ok(mut st) = s.status.lock() {
-                    st.state = "failed".into();
-                    st.error = Some(format!("{e:#}"));
-                }
-                let _ = s.frames_tx.send(json!({"type": "error", "detail": format!("{e:#}")}).to_string().into());
+            // A panic is a bug, but it must not leave the session "running" with nobody behind it.
+            let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| s.run(env, inputs, rx)));
+            let error = match outcome {
+                Ok(Ok(())) => return,
+                Ok(Err(e)) => format!("{e:#}"),
+                Err(panic) => format!("internal error: the session panicked ({})", crate::panic_text(&panic)),
+            };
+            tracing::warn!("rollout {} failed: {error}", s.id);
+            if let Ok(mut st) = s.status.lock() {
+                st.state = "failed".into();
+                st.error = Some(error.clone());
             }
+            let _ = s.frames_tx.send(json!({"type": "error", "detail": error}).to_string().into());
         })?;
         Ok(session)
     }
@@ -237,32 +298,40 @@ impl Session {
         let mut obs = env.reset(track.clone(), 0, spec.seed)?.actor_obs;
         let mut speed = spec.speed;
         let mut paused = false;
-        let mut clock = Instant::now();
-        let mut frames_since_clock = 0u32;
+        let mut pace = Pace::new(track.dt_s);
         self.set_status(|s| s.state = "running".into());
         loop {
             // Control messages between steps.
+            // While paused or at the end of an episode, and until the next frame is due, the session waits on
+            // its control channel, so that a message (a faster speed, a restart, a stop) takes effect at once.
             let mut restart_at: Option<usize> = None;
             loop {
-                let cmd = if env.is_done() || paused {
-                    match rx.recv_timeout(Duration::from_millis(50)) {
-                        Ok(c) => c,
-                        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => break,
-                        Err(_) => return Ok(()),
-                    }
-                } else {
-                    match rx.try_recv() {
+                let idle = env.is_done() || paused;
+                let wait = if idle { Some(IDLE_POLL) } else { pace.until_due(speed) };
+                let cmd = match wait {
+                    None => match rx.try_recv() {
                         Ok(c) => c,
                         Err(std::sync::mpsc::TryRecvError::Empty) => break,
                         Err(_) => return Ok(()),
-                    }
+                    },
+                    Some(wait) => match rx.recv_timeout(wait.min(IDLE_POLL)) {
+                        Ok(c) => c,
+                        Err(std::sync::mpsc::RecvTimeoutError::Timeout) if idle => break,
+                        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+                        Err(_) => return Ok(()),
+                    },
                 };
                 match cmd {
                     Command::Stop => return Ok(()),
                     Command::Start => {}
                     Command::Control(c) => {
-                        if let Err(e) = self.apply(&mut env, &mut paused, &mut speed, &mut restart_at, c) {
-                            let _ = self.frames_tx.send(json!({"type": "error", "detail": e}).to_string().into());
+                        let retime = matches!(c, Control::Speed { .. });
+                        match self.apply(&mut env, &mut paused, &mut speed, &mut restart_at, c) {
+                            Ok(()) if retime => pace.restart(),
+                            Ok(()) => {}
+                            Err(e) => {
+                                let _ = self.frames_tx.send(json!({"type": "error", "detail": e}).to_string().into());
+                            }
                         }
                     }
                 }
@@ -274,8 +343,7 @@ impl Session {
                     l.finish()?;
                 }
                 live = open_live();
-                clock = Instant::now();
-                frames_since_clock = 0;
+                pace.restart();
                 self.set_status(|s| {
                     s.state = if paused { "paused".into() } else { "running".into() };
                     s.frame = frame;
@@ -334,18 +402,7 @@ impl Session {
                 let _ = self.frames_tx.send(json!({"type": "end", "metrics": report}).to_string().into());
                 continue;
             }
-            // Pace at real time × speed.
-            frames_since_clock += 1;
-            if speed > 0.0 {
-                let due = clock + Duration::from_secs_f64(frames_since_clock as f64 * track.dt_s / speed);
-                if let Some(wait) = due.checked_duration_since(Instant::now()) {
-                    std::thread::sleep(wait);
-                } else if Instant::now().duration_since(due) > Duration::from_millis(250) {
-                    // Fell behind (slow machine): restart the clock rather than sprint to catch up.
-                    clock = Instant::now();
-                    frames_since_clock = 0;
-                }
-            }
+            pace.stepped(speed);
         }
     }
 
