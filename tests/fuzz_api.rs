@@ -147,6 +147,10 @@ fn mutated_requests_and_control_messages_get_documented_answers() {
     let (mut ws_sent, mut ws_oversize, mut body_oversize) = (0usize, 0usize, 0usize);
 
     for k in 0..inputs {
+        if k > 0 && k % 100_000 == 0 {
+            // A long run says how far it got.
+            eprintln!("{k} of {inputs} inputs in {:.0} s, answers by status so far: {counts:?}", started.elapsed().as_secs_f64());
+        }
         match k % 10 {
             0..=3 => {
                 let input = mutate(&rollouts, &mut rng);

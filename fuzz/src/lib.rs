@@ -93,6 +93,10 @@ impl std::fmt::Display for Summary {
     }
 }
 
+/// How often a run reports its counts so far (on standard error), so that a long run stopped early still says
+/// how far it got.
+const PROGRESS_EVERY_S: f64 = 300.0;
+
 /// Runs `inputs` mutated inputs through `target`. On the first failure (a panic, an empty error message, an
 /// accepted input that fails later) the input's files are written to a temporary folder, which the error
 /// names.
@@ -100,7 +104,18 @@ pub fn run(target: &mut dyn Target, inputs: usize, seed: u64) -> Result<Summary,
     let mut rng = FuzzRng::seed_from_u64(seed);
     let started = Instant::now();
     let mut summary = Summary { target: target.name(), inputs, ..Summary::default() };
+    let mut next_report = PROGRESS_EVERY_S;
     for k in 0..inputs {
+        let elapsed = started.elapsed().as_secs_f64();
+        if elapsed >= next_report {
+            next_report += PROGRESS_EVERY_S;
+            let refused: usize = summary.refused.values().sum();
+            eprintln!(
+                "{}: {k} of {inputs} inputs in {elapsed:.0} s: {} accepted, {refused} refused, 0 failures so far",
+                target.name(),
+                summary.accepted
+            );
+        }
         let outcome = catch_unwind(AssertUnwindSafe(|| target.one(&mut rng)));
         let failure = match outcome {
             Ok(Ok(Verdict::Accepted)) => {

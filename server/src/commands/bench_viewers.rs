@@ -21,6 +21,9 @@ use crate::api::{AppState, ServerConfig, app};
 use crate::cli::ViewersArgs;
 use crate::jobs::{JobSpec, MotionsSpec, TrainSpec};
 
+/// The longest soak `--seconds` asks for (a year).
+const MAX_SECONDS: f64 = 365.0 * 86_400.0;
+
 #[derive(Debug, Serialize)]
 pub struct ViewersReport {
     pub robot: String,
@@ -171,6 +174,9 @@ pub fn run(data: DataDir, args: &ViewersArgs) -> Result<()> {
         bail!("--viewers must be at least 1");
     }
     let seconds = super::positive("seconds", args.seconds)?;
+    if seconds > MAX_SECONDS {
+        bail!("--seconds must be at most {MAX_SECONDS} (a year), got {seconds}");
+    }
     super::bench::warn_if_debug();
     let scratch = std::env::temp_dir().join(format!("ictrl-bench-viewers-{}", std::process::id()));
     let checkpoints = scratch.join("checkpoints");
