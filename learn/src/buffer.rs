@@ -123,6 +123,51 @@ impl RolloutBuffer {
     }
 }
 
+/// One minibatch (row-major, normalised observations), gathered from the rollout buffer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Minibatch {
+    pub rows: usize,
+    pub actor_obs: Vec<f32>,
+    pub critic_obs: Vec<f32>,
+    pub actions: Vec<f32>,
+    pub logprobs: Vec<f32>,
+    pub advantages: Vec<f32>,
+    pub returns: Vec<f32>,
+    pub values: Vec<f32>,
+}
+
+impl Minibatch {
+    /// Gathers the rows `rows` of the buffer.
+    pub(crate) fn gather(b: &RolloutBuffer, rows: &[usize], norm_adv: bool) -> Self {
+        let gather = |src: &[f32], dim: usize| {
+            let mut out = Vec::with_capacity(rows.len() * dim);
+            for &r in rows {
+                out.extend_from_slice(&src[r * dim..(r + 1) * dim]);
+            }
+            out
+        };
+        let mut adv = gather(&b.advantages, 1);
+        if norm_adv && adv.len() > 1 {
+            // Per-minibatch advantage normalisation (detail 7), unbiased std as torch.
+            let n = adv.len() as f64;
+            let mean = adv.iter().map(|&a| f64::from(a)).sum::<f64>() / n;
+            let var = adv.iter().map(|&a| (f64::from(a) - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            let std = var.sqrt() + 1e-8;
+            adv.iter_mut().for_each(|a| *a = ((f64::from(*a) - mean) / std) as f32);
+        }
+        Self {
+            rows: rows.len(),
+            actor_obs: gather(&b.actor_obs, b.actor_dim),
+            critic_obs: gather(&b.critic_obs, b.critic_dim),
+            actions: gather(&b.actions, b.action_dim),
+            logprobs: gather(&b.logprobs, 1),
+            advantages: adv,
+            returns: gather(&b.returns, 1),
+            values: gather(&b.values, 1),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::aps::ApsState;
 use crate::config::TrainConfig;
-use crate::error::{LearnError, Result};
+use crate::error::{LearnError, Result, require_file};
 use crate::fused::FusedAgent;
 use crate::networks::{ActorConfig, CriticConfig};
 use crate::normalizer::{ObsNormalizer, RewardScaler};
@@ -268,8 +268,8 @@ pub fn restore_ppo(ckpt: &LoadedCheckpoint, actor: &ActorConfig, critic: &Critic
     let record = load_record(&agent_path)?;
     let agent = crate::networks::Agent::for_record(actor, critic, &Device::flex())
         .try_load_record(record)
-        .map_err(|e| record_error(&agent_path, e))?;
-    let agent = FusedAgent::from_burn(&agent).map_err(|e| record_error(&agent_path, e))?;
+        .map_err(|e| LearnError::corrupt(&agent_path, e))?;
+    let agent = FusedAgent::from_burn(&agent).map_err(|e| LearnError::corrupt(&agent_path, e))?;
     let mut ppo = Ppo::with_agent(ckpt.config.ppo.clone(), actor, critic, ckpt.config.seed, agent)?;
     ppo.agent.load_optimizer(&ckpt.dir.join(OPTIMIZER_FILE))?;
     let s = &ckpt.state;
@@ -313,31 +313,19 @@ fn prune(run_dir: &Path, current: &str, keep: usize) {
 }
 
 pub(crate) fn save_record(record: ModuleRecord, path: &Path) -> Result<()> {
-    record.save(path).map_err(|e| record_error(path, e))?;
+    record.save(path).map_err(|e| LearnError::corrupt(path, e))?;
     sync_file(path)
 }
 
 pub(crate) fn load_record(path: &Path) -> Result<ModuleRecord> {
     require_file(path)?;
-    ModuleRecord::load(path).map_err(|e| record_error(path, e))
-}
-
-pub(crate) fn record_error(path: &Path, e: impl std::fmt::Display) -> LearnError {
-    LearnError::CorruptCheckpoint { path: path.to_path_buf(), detail: e.to_string() }
-}
-
-pub(crate) fn require_file(path: &Path) -> Result<()> {
-    if path.is_file() {
-        Ok(())
-    } else {
-        Err(LearnError::MissingCheckpoint { path: path.to_path_buf(), detail: "file is missing".into() })
-    }
+    ModuleRecord::load(path).map_err(|e| LearnError::corrupt(path, e))
 }
 
 pub(crate) fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
     require_file(path)?;
     let text = fs::read_to_string(path).map_err(LearnError::io(format!("reading {}", path.display())))?;
-    serde_json::from_str(&text).map_err(|e| record_error(path, e))
+    serde_json::from_str(&text).map_err(|e| LearnError::corrupt(path, e))
 }
 
 /// Writes `value` as pretty JSON and syncs it (inside a staging directory).

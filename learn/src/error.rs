@@ -1,6 +1,6 @@
 //! The one error type of the learn crate.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What can go wrong while training, checkpointing or evaluating.
 #[derive(Debug, thiserror::Error)]
@@ -33,6 +33,11 @@ pub enum LearnError {
 }
 
 impl LearnError {
+    /// A checkpoint file at `path` that cannot be read back, for the reason `e`.
+    pub(crate) fn corrupt(path: &Path, e: impl std::fmt::Display) -> Self {
+        LearnError::CorruptCheckpoint { path: path.to_path_buf(), detail: e.to_string() }
+    }
+
     pub(crate) fn io(context: impl Into<String>) -> impl FnOnce(std::io::Error) -> Self {
         let context = context.into();
         move |source| LearnError::Io { context, source }
@@ -40,3 +45,12 @@ impl LearnError {
 }
 
 pub type Result<T, E = LearnError> = std::result::Result<T, E>;
+
+/// `Ok` when the checkpoint file at `path` exists, else [`LearnError::MissingCheckpoint`].
+pub(crate) fn require_file(path: &Path) -> Result<()> {
+    if path.is_file() {
+        Ok(())
+    } else {
+        Err(LearnError::MissingCheckpoint { path: path.to_path_buf(), detail: "file is missing".into() })
+    }
+}

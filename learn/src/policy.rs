@@ -70,13 +70,13 @@ impl CheckpointPolicy {
             });
         }
         let actor =
-            a.init_for_record(&device).try_load_record(record).map_err(|e| checkpoint::record_error(&actor_path, e))?.valid();
+            a.init_for_record(&device).try_load_record(record).map_err(|e| LearnError::corrupt(&actor_path, e))?.valid();
         let name = checkpoint_id(given);
-        let actor = net_from_burn(&actor.mlp).map_err(|e| checkpoint::record_error(&actor_path, e))?;
+        let actor = net_from_burn(&actor.mlp).map_err(|e| LearnError::corrupt(&actor_path, e))?;
         let policy = Self { name, dir: policy_dir, config, actor, normalizer };
         // Weights that are finite can still overflow (a damaged exponent): such a network is not a policy.
         if !policy.act_batch(&vec![0.0; policy.obs_dim()])?.iter().all(|u| u.is_finite()) {
-            return Err(checkpoint::record_error(&actor_path, "its actions are not finite numbers (damaged weights?)"));
+            return Err(LearnError::corrupt(&actor_path, "its actions are not finite numbers (damaged weights?)"));
         }
         Ok(policy)
     }

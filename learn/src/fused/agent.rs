@@ -251,7 +251,7 @@ impl FusedAgent {
         for (key, value) in scalars {
             writer = writer.with_scalar(&key, value);
         }
-        writer.write_to_file(path).map_err(|e| crate::checkpoint::record_error(path, e))
+        writer.write_to_file(path).map_err(|e| LearnError::corrupt(path, e))
     }
 
     /// Reads burn's optimizer record of an Adam over this agent's parameters (written by
@@ -259,7 +259,7 @@ impl FusedAgent {
     /// before the first step) leaves the moments at zero.
     pub fn load_optimizer(&mut self, path: &Path) -> Result<()> {
         let corrupt = |detail: String| LearnError::CorruptCheckpoint { path: path.to_path_buf(), detail };
-        crate::checkpoint::require_file(path)?;
+        crate::error::require_file(path)?;
         let reader = Reader::from_file(path).map_err(|e| corrupt(e.to_string()))?;
         let scalars = reader.scalars().clone();
         let mut moments = std::collections::HashMap::new();

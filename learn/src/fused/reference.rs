@@ -13,7 +13,7 @@ use rand_distr::{Distribution, StandardNormal};
 use super::{ADAM_EPS, FusedAgent};
 use crate::config::PpoConfig;
 use crate::networks::{Agent, HALF_LN_2PI, tensor2, to_vec};
-use crate::ppo::Minibatch;
+use crate::buffer::Minibatch;
 
 /// Adam as the burn learner configured it (CleanRL's ε).
 pub fn burn_adam() -> ModuleOptimizer {

@@ -1,4 +1,4 @@
-//! [`KinematicRetargeter`]: the default retargeter (SPEC §11), an optimisation per frame.
+//! [`KinematicRetargeter`]: the default retargeter (docs/DESIGN.md §11), an optimisation per frame.
 //!
 //! For every human frame:
 //!

@@ -1,4 +1,4 @@
-//! Retargeting (SPEC §11): a human motion → a robot reference motion, its quality report and a disk cache.
+//! Retargeting (docs/DESIGN.md §11): a human motion → a robot reference motion, its quality report and a disk cache.
 //!
 //! | file | what |
 //! |---|---|

@@ -1,4 +1,4 @@
-//! [`RetargetReport`]: how well a reference follows its human motion (SPEC §11), for any retargeter.
+//! [`RetargetReport`]: how well a reference follows its human motion (docs/DESIGN.md §11), for any retargeter.
 //!
 //! * Limb-direction error: per frame, the angle between each robot segment (between the configured points,
 //!   see [`RetargetMap`]) and the same human segment, and between each robot foot's forward axis (its zero-pose

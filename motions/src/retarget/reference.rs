@@ -1,4 +1,4 @@
-//! [`ReferenceMotion`]: a retargeted motion, everything the simulator tracks per frame (SPEC §1, §4, §5).
+//! [`ReferenceMotion`]: a retargeted motion, everything the simulator tracks per frame (docs/DESIGN.md §4, §5, §11).
 //!
 //! # JSON format
 //!

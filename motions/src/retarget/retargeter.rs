@@ -1,4 +1,4 @@
-//! [`Retargeter`]: the one interface of every human-to-robot retargeter (SPEC §11): the kinematic
+//! [`Retargeter`]: the one interface of every human-to-robot retargeter (docs/DESIGN.md §11): the kinematic
 //! optimisation ([`KinematicRetargeter`](crate::retarget::KinematicRetargeter), the default) and, later, a
 //! learned ImitationNet-style model.
 
