@@ -103,8 +103,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             m("perf/learner_ms_per_minibatch"),
         );
         if std::env::var("TERMS").is_ok() {
-            let t: Vec<String> = ictrl_sim::env::RewardTerms::NAMES
-                .iter()
+            let t: Vec<String> = ictrl_sim::env::RewardTerms::names()
                 .map(|n| format!("{n} {:.3}", m(&format!("reward/{n}"))))
                 .collect();
             println!("   {}", t.join(" "));

@@ -381,7 +381,7 @@ fn iteration_log(
     put("losses/explained_variance", u.explained_variance);
     put("losses/grad_norm", u.grad_norm);
     put("losses/epochs", u.epochs as f64);
-    for (name, v) in RewardTerms::NAMES.iter().zip(stats.reward_terms.values()) {
+    for (name, v) in RewardTerms::names().zip(stats.reward_terms.values()) {
         put(&format!("reward/{name}"), v);
     }
     put("reward/total", stats.reward_mean);

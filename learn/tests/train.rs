@@ -54,7 +54,7 @@ fn smoke_two_iterations_log_every_metric_and_write_a_loadable_checkpoint() {
         let v = m.get(key).unwrap_or_else(|| panic!("metric {key} missing: {m:?}"));
         assert!(v.is_finite(), "{key} = {v}");
     }
-    for name in RewardTerms::NAMES {
+    for name in RewardTerms::names() {
         assert!(m.contains_key(&format!("reward/{name}")), "reward/{name} missing");
     }
     // 12-frame clips end every 11 steps: episodes finished and were logged.

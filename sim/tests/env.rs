@@ -25,7 +25,7 @@ fn reward_terms_match_hand_computed_values() {
     // torso_pos: D = |(0.3, 0.4, 0)| = 0.5 → 0.5·e^{-5}
     let d = rewards::torso_pos_distance(&[1.3, 2.4, 0.8], &[1.0, 2.0, 0.8]);
     assert!((d - 0.5).abs() < 1e-12);
-    assert!((c.torso_pos.eval(d) - 0.5 * (-5.0f64).exp()).abs() < 1e-12);
+    assert!((c.weight("torso_pos").expect("torso_pos").eval(d) - 0.5 * (-5.0f64).exp()).abs() < 1e-12);
     // torso_rot: 90° about z vs identity → π/2
     let h = std::f64::consts::FRAC_1_SQRT_2;
     let d = rewards::torso_rot_distance(&[h, 0.0, 0.0, h], &[1.0, 0.0, 0.0, 0.0]);
@@ -34,22 +34,22 @@ fn reward_terms_match_hand_computed_values() {
     assert!(rewards::torso_rot_distance(&[-h, 0.0, 0.0, -h], &[h, 0.0, 0.0, h]).abs() < 1e-7);
     // joint: D = |(3, 4)| = 5 → 1·e^{-25}
     let d = rewards::joint_distance(&[3.0, 4.0], &[0.0, 0.0]);
-    assert!((c.joint.eval(d) - (-25.0f64).exp()).abs() < 1e-20);
+    assert!((c.weight("joint").expect("joint").eval(d) - (-25.0f64).exp()).abs() < 1e-20);
     // foot: both feet 0.1 m off in x → D = √0.02
     let d = rewards::foot_distance(&[[0.1, 0.0, 0.0], [0.1, 0.0, 0.0]], &[[0.0; 3], [0.0; 3]]);
     assert!((d - 0.02f64.sqrt()).abs() < 1e-12);
     // energy: τ = (2, 3), q̇ = (4, 1) → |(8, 3)| = √73, reward 1e-6·e^{-√73}
     let d = rewards::energy_distance(&[2.0, 3.0], &[4.0, 1.0]);
     assert!((d - 73f64.sqrt()).abs() < 1e-12);
-    assert!((c.energy.eval(d) - 1e-6 * (-(73f64.sqrt())).exp()).abs() < 1e-18);
+    assert!((c.weight("energy").expect("energy").eval(d) - 1e-6 * (-(73f64.sqrt())).exp()).abs() < 1e-18);
     // smooth: q̇ from (0, 0) to (1, 0) in 0.5 s → q̈ = (2, 0), reward 0.3·e^{-0.2}
     let d = rewards::smooth_distance(&[1.0, 0.0], &[0.0, 0.0], 0.5);
-    assert!((c.smooth.eval(d) - 0.3 * (-0.2f64).exp()).abs() < 1e-12);
-    // contact and terminate penalties
-    assert_eq!(rewards::contact_penalty([true, false], [true, true], c.contact_penalty), -1.0);
-    assert_eq!(rewards::contact_penalty([true, true], [true, true], c.contact_penalty), 0.0);
-    assert_eq!(rewards::terminate_penalty(true, c.terminate_penalty), -20.0);
-    assert_eq!(rewards::terminate_penalty(false, c.terminate_penalty), 0.0);
+    assert!((c.weight("smooth").expect("smooth").eval(d) - 0.3 * (-0.2f64).exp()).abs() < 1e-12);
+    // contact and terminate penalties: −λ when the event happened
+    assert_eq!(c.weight("contact").expect("contact").eval(1.0), -1.0);
+    assert_eq!(c.weight("contact").expect("contact").eval(0.0), 0.0);
+    assert_eq!(c.weight("terminate").expect("terminate").eval(1.0), -20.0);
+    assert_eq!(c.weight("terminate").expect("terminate").eval(0.0), 0.0);
     assert_eq!(ExpTerm { weight: 2.0, lambda: 1.0 }.eval(0.0), 2.0);
 }
 
@@ -155,7 +155,7 @@ fn zero_residual_standing_runs_to_the_end_with_all_metrics() {
     assert_eq!(r.frames, 179);
     assert!(!r.fell && r.success, "{r:?}");
     assert!(r.style_dist_m < 0.05 && r.root_pos_dist_m < 0.05 && r.root_rot_dist_deg < 5.0, "{r:?}");
-    assert!(r.reward_terms.joint > 0.5 && r.reward_mean > 1.0, "{r:?}");
+    assert!(r.reward_terms.get("joint").expect("joint") > 0.5 && r.reward_mean > 1.0, "{r:?}");
 }
 
 #[test]

@@ -20,7 +20,7 @@ use super::metrics::{MetricsAccumulator, RolloutReport, StepErrors};
 use super::observation::{ObsLayout, ObsVersion};
 use super::policy::Policy;
 use super::randomization::Randomization;
-use super::rewards::{self, RewardConfig, RewardTerms};
+use super::rewards::{self, RewardConfig, RewardTerms, StepScene};
 use super::track::{Track, keypoints_in_root};
 use crate::error::{Result, SimError};
 use crate::physics::{RobotState, RobotTemplate, RobotWorld, Terrain, WorldParams};
@@ -382,10 +382,7 @@ impl ImitationEnv {
         if !world.is_finite() {
             self.done = true;
             self.end = Some(DoneReason::Diverged);
-            let terms = RewardTerms {
-                terminate: rewards::terminate_penalty(true, self.config.rewards.terminate_penalty),
-                ..Default::default()
-            };
+            let terms = rewards::diverged(&self.config.rewards);
             let (na, nc) = (self.actor_layout.size(), self.critic_layout.size());
             self.metrics.add(&StepErrors::default(), terms.total(), &terms, true);
             return Ok(StepOutput {
@@ -413,23 +410,19 @@ impl ImitationEnv {
             || torso.translation.z
                 < self.config.termination.min_torso_height_frac * goal.torso_pose_world.translation.z
                     + self.config.terrain_height();
-        let cfg = &self.config.rewards;
-        let terms = RewardTerms {
-            torso_pos: cfg.torso_pos.eval(rewards::torso_pos_distance(
-                &vec3(&torso.translation.vector),
-                &vec3(&goal.torso_pose_world.translation.vector),
-            )),
-            torso_rot: cfg.torso_rot.eval(rewards::torso_rot_distance(
-                &quat(&torso.rotation),
-                &quat(&goal.torso_pose_world.rotation),
-            )),
-            joint: cfg.joint.eval(rewards::joint_distance(&q, &goal.q_rad)),
-            foot: cfg.foot.eval(rewards::foot_distance(&feet, &goal.feet_world)),
-            energy: cfg.energy.eval(energy),
-            smooth: cfg.smooth.eval(rewards::smooth_distance(&qd, &self.prev_qd, track.dt_s)),
-            contact: rewards::contact_penalty(contacts, goal.contacts, cfg.contact_penalty),
-            terminate: rewards::terminate_penalty(fell, cfg.terminate_penalty),
+        let scene = StepScene {
+            goal,
+            torso: &torso,
+            q: &q,
+            qd: &qd,
+            prev_qd: &self.prev_qd,
+            dt_s: track.dt_s,
+            feet,
+            contacts,
+            power_w: energy,
+            fell,
         };
+        let terms = rewards::score(&self.config.rewards, &scene);
         let keypoints = keypoints_in_root(&robot, &root, &poses);
         let style = keypoints.iter().zip(&goal.keypoints_root).map(|(a, b)| (a - b).norm()).sum::<f64>()
             / keypoints.len().max(1) as f64;
@@ -607,10 +600,6 @@ fn noise_dist(sigma_deg: f64) -> Result<Option<Normal<f64>>> {
     Normal::new(0.0, sigma_deg.to_radians())
         .map(Some)
         .map_err(|e| SimError::Invalid(format!("noise σ {sigma_deg}: {e}")))
-}
-
-fn vec3(v: &Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
 }
 
 fn quat(q: &UnitQuaternion<f64>) -> [f64; 4] {

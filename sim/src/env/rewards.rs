@@ -1,10 +1,22 @@
 //! Rewards, the same for every robot (DESIGN.md §5): `r = Σ ω·exp(−λ·D)` over six tracking terms, plus the
-//! contact and termination penalties. One small function per term; weights and λ only in [`RewardConfig`].
+//! contact and termination penalties.
+//!
+//! Rewards are data: [`TERMS`] is the one list of terms, each a row with its name, the key and default of its
+//! weight in [`RewardConfig`], and the function that measures it on a step ([`StepScene`]). A new term is one
+//! measure function and one row; [`score`] is the only place that turns measures into reward, and the config,
+//! the per-step [`RewardTerms`], their logs (`reward/<name>`) and their JSON all follow the table.
 //!
 //! Taken literally from the paper's table, the energy term is `1e-6 · exp(−‖τ·q̇‖)`: at most 1e-6, so it
 //! barely shapes learning. We keep it as written (and log it) rather than invent another form.
 
-use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use serde::de::Error as _;
+use serde::ser::SerializeMap;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use super::track::TrackFrame;
 
 /// Weight ω and sharpness λ of one exponential term.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -20,89 +32,240 @@ impl ExpTerm {
     }
 }
 
-/// All reward weights (DESIGN.md §5; defaults are the paper's).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// How a term turns its measure into reward.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Weight {
+    /// `ω · exp(−λ·D)` of a distance `D` (written `{"weight": ω, "lambda": λ}`).
+    Exp(ExpTerm),
+    /// `−λ` when the event happened (measure 1), else 0 (written as the number λ).
+    Penalty(f64),
+}
+
+impl Weight {
+    /// The reward of `measure`.
+    pub fn eval(&self, measure: f64) -> f64 {
+        match self {
+            Weight::Exp(t) => t.eval(measure),
+            Weight::Penalty(lambda) => {
+                if measure > 0.5 {
+                    -lambda
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}
+
+/// What a term is measured on: the robot after one step and the (clean) reference frame it should match.
+pub struct StepScene<'a> {
+    pub goal: &'a TrackFrame,
+    pub torso: &'a Isometry3<f64>,
+    /// Joint positions (rad) and velocities (rad/s) after the step, and the velocities one step before.
+    pub q: &'a [f64],
+    pub qd: &'a [f64],
+    pub prev_qd: &'a [f64],
+    pub dt_s: f64,
+    /// Left and right foot link origins in the world (m).
+    pub feet: [[f64; 3]; 2],
+    pub contacts: [bool; 2],
+    /// The largest joint power norm `‖τ ⊙ q̇‖` over the step's physics substeps (W).
+    pub power_w: f64,
+    pub fell: bool,
+}
+
+/// One reward term.
+pub struct Term {
+    /// Its name in logs and reports (`reward/<name>`, `reward_terms.<name>`).
+    pub name: &'static str,
+    /// The key of its weight in [`RewardConfig`]'s JSON.
+    pub key: &'static str,
+    /// Its weight by default (the paper's).
+    pub default: Weight,
+    /// Its measure: a distance for an exponential term, 1 or 0 (the event happened or not) for a penalty.
+    pub measure: fn(&StepScene) -> f64,
+}
+
+const fn exp(weight: f64, lambda: f64) -> Weight {
+    Weight::Exp(ExpTerm { weight, lambda })
+}
+
+fn event(happened: bool) -> f64 {
+    if happened { 1.0 } else { 0.0 }
+}
+
+/// Every reward term, in the order of logs and reports.
+pub const TERMS: [Term; 8] = [
+    Term {
+        name: "torso_pos",
+        key: "torso_pos",
+        default: exp(0.5, 10.0),
+        measure: |s| torso_pos_distance(&vec3(&s.torso.translation.vector), &vec3(&s.goal.torso_pose_world.translation.vector)),
+    },
+    Term {
+        name: "torso_rot",
+        key: "torso_rot",
+        default: exp(0.5, 10.0),
+        measure: |s| torso_rot_distance(&quat(&s.torso.rotation), &quat(&s.goal.torso_pose_world.rotation)),
+    },
+    Term { name: "joint", key: "joint", default: exp(1.0, 5.0), measure: |s| joint_distance(s.q, &s.goal.q_rad) },
+    Term { name: "foot", key: "foot", default: exp(0.5, 10.0), measure: |s| foot_distance(&s.feet, &s.goal.feet_world) },
+    Term { name: "energy", key: "energy", default: exp(1e-6, 1.0), measure: |s| s.power_w },
+    Term {
+        name: "smooth",
+        key: "smooth",
+        default: exp(0.3, 0.1),
+        measure: |s| smooth_distance(s.qd, s.prev_qd, s.dt_s),
+    },
+    Term {
+        name: "contact",
+        key: "contact_penalty",
+        default: Weight::Penalty(1.0),
+        measure: |s| event(s.contacts != s.goal.contacts),
+    },
+    Term { name: "terminate", key: "terminate_penalty", default: Weight::Penalty(20.0), measure: |s| event(s.fell) },
+];
+
+/// How many terms there are.
+pub const N_TERMS: usize = TERMS.len();
+
+/// The index of the term named `name` in [`TERMS`].
+pub fn term_index(name: &str) -> Option<usize> {
+    TERMS.iter().position(|t| t.name == name)
+}
+
+/// Every term's reward for one step.
+pub fn score(config: &RewardConfig, scene: &StepScene) -> RewardTerms {
+    RewardTerms(std::array::from_fn(|i| config.weights[i].eval((TERMS[i].measure)(scene))))
+}
+
+/// The reward of a step whose physics blew up: the termination penalty alone.
+pub fn diverged(config: &RewardConfig) -> RewardTerms {
+    let mut terms = RewardTerms::default();
+    let i = term_index("terminate").expect("the terminate term is in the table");
+    terms.0[i] = config.weights[i].eval(1.0);
+    terms
+}
+
+/// The weight of every term, in the order of [`TERMS`] (DESIGN.md §5; defaults are the paper's). Written as
+/// one JSON object with each term's weight under its `key`.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RewardConfig {
-    pub torso_pos: ExpTerm,
-    pub torso_rot: ExpTerm,
-    pub joint: ExpTerm,
-    pub foot: ExpTerm,
-    pub energy: ExpTerm,
-    pub smooth: ExpTerm,
-    /// Penalty λ when a foot's contact differs from the reference's.
-    pub contact_penalty: f64,
-    /// Penalty λ when the robot falls.
-    pub terminate_penalty: f64,
+    pub weights: [Weight; N_TERMS],
 }
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self {
-            torso_pos: ExpTerm { weight: 0.5, lambda: 10.0 },
-            torso_rot: ExpTerm { weight: 0.5, lambda: 10.0 },
-            joint: ExpTerm { weight: 1.0, lambda: 5.0 },
-            foot: ExpTerm { weight: 0.5, lambda: 10.0 },
-            energy: ExpTerm { weight: 1e-6, lambda: 1.0 },
-            smooth: ExpTerm { weight: 0.3, lambda: 0.1 },
-            contact_penalty: 1.0,
-            terminate_penalty: 20.0,
-        }
+        Self { weights: TERMS.map(|t| t.default) }
     }
 }
 
-/// Every term of one step's reward (named as in the config; logged as `reward/<name>`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct RewardTerms {
-    pub torso_pos: f64,
-    pub torso_rot: f64,
-    pub joint: f64,
-    pub foot: f64,
-    pub energy: f64,
-    pub smooth: f64,
-    pub contact: f64,
-    pub terminate: f64,
+impl RewardConfig {
+    /// The weight of the term named `name`.
+    pub fn weight(&self, name: &str) -> Option<Weight> {
+        term_index(name).map(|i| self.weights[i])
+    }
 }
 
+impl Serialize for RewardConfig {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(N_TERMS))?;
+        for (term, weight) in TERMS.iter().zip(&self.weights) {
+            map.serialize_entry(term.key, weight)?;
+        }
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for RewardConfig {
+    /// Every term's key must be there with a weight of its kind; other keys are ignored.
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let mut given: BTreeMap<String, serde_json::Value> = BTreeMap::deserialize(deserializer)?;
+        let mut weights = TERMS.map(|t| t.default);
+        for (term, weight) in TERMS.iter().zip(&mut weights) {
+            let value = given.remove(term.key).ok_or_else(|| D::Error::missing_field(term.key))?;
+            *weight = match term.default {
+                Weight::Exp(_) => Weight::Exp(serde_json::from_value(value).map_err(|e| {
+                    D::Error::custom(format!("reward weight '{}': {e} (expected {{weight, lambda}})", term.key))
+                })?),
+                Weight::Penalty(_) => Weight::Penalty(serde_json::from_value(value).map_err(|e| {
+                    D::Error::custom(format!("reward weight '{}': {e} (expected a number)", term.key))
+                })?),
+            };
+        }
+        Ok(Self { weights })
+    }
+}
+
+/// Every term of one step's reward (or of an average), in the order of [`TERMS`]. Written as one JSON object
+/// with each term's value under its name.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RewardTerms(pub [f64; N_TERMS]);
+
 impl RewardTerms {
-    pub const NAMES: [&'static str; 8] =
-        ["torso_pos", "torso_rot", "joint", "foot", "energy", "smooth", "contact", "terminate"];
+    /// The term names, in order.
+    pub fn names() -> impl Iterator<Item = &'static str> {
+        TERMS.iter().map(|t| t.name)
+    }
+
+    /// The value of the term named `name`.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        term_index(name).map(|i| self.0[i])
+    }
 
     /// The step's reward: the sum of all terms.
     pub fn total(&self) -> f64 {
-        self.values().iter().sum()
+        self.0.iter().sum()
     }
 
-    /// Values in the order of [`Self::NAMES`].
-    pub fn values(&self) -> [f64; 8] {
-        [self.torso_pos, self.torso_rot, self.joint, self.foot, self.energy, self.smooth, self.contact, self.terminate]
+    /// Values in the order of [`TERMS`].
+    pub fn values(&self) -> [f64; N_TERMS] {
+        self.0
     }
 
     /// Adds `other` term by term (for averages).
     pub fn add(&mut self, other: &RewardTerms) {
-        self.torso_pos += other.torso_pos;
-        self.torso_rot += other.torso_rot;
-        self.joint += other.joint;
-        self.foot += other.foot;
-        self.energy += other.energy;
-        self.smooth += other.smooth;
-        self.contact += other.contact;
-        self.terminate += other.terminate;
+        for (a, b) in self.0.iter_mut().zip(other.0) {
+            *a += b;
+        }
     }
 
     /// Multiplies every term by `k`.
     pub fn scaled(&self, k: f64) -> RewardTerms {
-        let v = self.values().map(|x| x * k);
-        RewardTerms {
-            torso_pos: v[0],
-            torso_rot: v[1],
-            joint: v[2],
-            foot: v[3],
-            energy: v[4],
-            smooth: v[5],
-            contact: v[6],
-            terminate: v[7],
-        }
+        RewardTerms(self.0.map(|x| x * k))
     }
+}
+
+impl Serialize for RewardTerms {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(N_TERMS))?;
+        for (name, value) in Self::names().zip(self.0) {
+            map.serialize_entry(name, &value)?;
+        }
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for RewardTerms {
+    /// Every term must be there; other keys are ignored.
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let given: BTreeMap<String, f64> = BTreeMap::deserialize(deserializer)?;
+        let mut terms = RewardTerms::default();
+        for (name, value) in Self::names().zip(&mut terms.0) {
+            *value = *given.get(name).ok_or_else(|| D::Error::missing_field(name))?;
+        }
+        Ok(terms)
+    }
+}
+
+fn vec3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// `[w, x, y, z]`.
+fn quat(q: &UnitQuaternion<f64>) -> [f64; 4] {
+    [q.w, q.i, q.j, q.k]
 }
 
 /// `‖p_torso − p_ref_torso‖₂` (m).
@@ -137,16 +300,96 @@ pub fn smooth_distance(qd_rad_s: &[f64], qd_prev_rad_s: &[f64], dt_s: f64) -> f6
     l2(qd_rad_s.iter().zip(qd_prev_rad_s).map(|(a, b)| (a - b) / dt_s))
 }
 
-/// `−λ` when either foot's contact differs from the reference's, else 0.
-pub fn contact_penalty(contacts: [bool; 2], contacts_ref: [bool; 2], lambda: f64) -> f64 {
-    if contacts != contacts_ref { -lambda } else { 0.0 }
-}
-
-/// `−λ` when the robot fell, else 0.
-pub fn terminate_penalty(fell: bool, lambda: f64) -> f64 {
-    if fell { -lambda } else { 0.0 }
-}
-
 fn l2(it: impl Iterator<Item = f64>) -> f64 {
     it.map(|x| x * x).sum::<f64>().sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Translation3, Vector3};
+
+    use super::*;
+
+    fn frame() -> TrackFrame {
+        TrackFrame {
+            root_pose_world: Isometry3::identity(),
+            root_linvel_world: Vector3::zeros(),
+            root_angvel_world: Vector3::zeros(),
+            q_rad: vec![0.0, 0.0],
+            qd_rad_s: vec![0.0, 0.0],
+            torso_pose_world: Isometry3::from_parts(Translation3::new(1.0, 2.0, 0.8), UnitQuaternion::identity()),
+            feet_world: [[0.0; 3], [0.0; 3]],
+            contacts: [true, true],
+            keypoints_root: Vec::new(),
+        }
+    }
+
+    /// `score` over the table: every term from its measure and weight, by hand.
+    #[test]
+    fn a_step_scores_every_term_of_the_table() {
+        let goal = frame();
+        let torso = Isometry3::from_parts(
+            Translation3::new(1.3, 2.4, 0.8),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2),
+        );
+        let scene = StepScene {
+            goal: &goal,
+            torso: &torso,
+            q: &[3.0, 4.0],
+            qd: &[1.0, 0.0],
+            prev_qd: &[0.0, 0.0],
+            dt_s: 0.5,
+            feet: [[0.1, 0.0, 0.0], [0.1, 0.0, 0.0]],
+            contacts: [true, false],
+            power_w: 2.0,
+            fell: true,
+        };
+        let terms = score(&RewardConfig::default(), &scene);
+        let want = [
+            ("torso_pos", 0.5 * (-10.0f64 * 0.5).exp()),
+            ("torso_rot", 0.5 * (-10.0f64 * 0.2).exp()),
+            ("joint", (-5.0f64 * 5.0).exp()),
+            ("foot", 0.5 * (-10.0 * 0.02f64.sqrt()).exp()),
+            ("energy", 1e-6 * (-2.0f64).exp()),
+            ("smooth", 0.3 * (-0.1f64 * 2.0).exp()),
+            ("contact", -1.0),
+            ("terminate", -20.0),
+        ];
+        for (name, value) in want {
+            let got = terms.get(name).expect(name);
+            assert!((got - value).abs() <= 1e-9 * value.abs(), "{name}: {got} vs {value}");
+        }
+        assert_eq!(terms.total(), terms.values().iter().sum::<f64>());
+        let calm = StepScene { contacts: [true, true], fell: false, ..scene };
+        let terms = score(&RewardConfig::default(), &calm);
+        assert_eq!((terms.get("contact"), terms.get("terminate")), (Some(0.0), Some(0.0)));
+        assert_eq!(diverged(&RewardConfig::default()).values(), [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -20.0]);
+    }
+
+    /// The JSON of the weights and of the terms is what checkpoints and reports have always held.
+    #[test]
+    fn weights_and_terms_keep_their_json() {
+        let written = serde_json::to_string(&RewardConfig::default()).expect("json");
+        assert_eq!(
+            written,
+            r#"{"torso_pos":{"weight":0.5,"lambda":10.0},"torso_rot":{"weight":0.5,"lambda":10.0},"joint":{"weight":1.0,"lambda":5.0},"foot":{"weight":0.5,"lambda":10.0},"energy":{"weight":1e-6,"lambda":1.0},"smooth":{"weight":0.3,"lambda":0.1},"contact_penalty":1.0,"terminate_penalty":20.0}"#
+        );
+        assert_eq!(serde_json::from_str::<RewardConfig>(&written).expect("read back"), RewardConfig::default());
+        let mut tree: serde_json::Value = serde_json::from_str(&written).expect("tree");
+        tree["contact_penalty"] = serde_json::json!({"weight": 1.0, "lambda": 1.0});
+        let err = serde_json::from_value::<RewardConfig>(tree.clone()).expect_err("a penalty is a number");
+        assert!(err.to_string().contains("contact_penalty"), "{err}");
+        tree.as_object_mut().expect("object").remove("contact_penalty");
+        let err = serde_json::from_value::<RewardConfig>(tree).expect_err("missing");
+        assert!(err.to_string().contains("contact_penalty"), "{err}");
+
+        let terms = RewardTerms([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
+        let written = serde_json::to_string(&terms).expect("json");
+        assert_eq!(
+            written,
+            r#"{"torso_pos":1.0,"torso_rot":2.0,"joint":3.0,"foot":4.0,"energy":5.0,"smooth":6.0,"contact":7.0,"terminate":8.0}"#
+        );
+        assert_eq!(serde_json::from_str::<RewardTerms>(&written).expect("read back"), terms);
+        assert!(serde_json::from_str::<RewardTerms>(r#"{"joint": 1.0}"#).is_err());
+    }
 }
