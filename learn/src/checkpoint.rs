@@ -36,9 +36,7 @@ use crate::config::TrainConfig;
 use crate::error::{LearnError, Result, require_file};
 use crate::fused::FusedAgent;
 use crate::networks::{ActorConfig, CriticConfig};
-use crate::normalizer::{ObsNormalizer, RewardScaler};
-use crate::ppo::Ppo;
-use crate::rng::RngState;
+use crate::ppo::{LearnerState, Ppo};
 
 /// Version of the checkpoint layout; bumped when files change incompatibly.
 pub const CHECKPOINT_FORMAT: u32 = 1;
@@ -75,12 +73,10 @@ pub struct TrainState {
     pub episodes_started: u64,
     /// The motion each environment was working on (Algorithm 1 keeps a motion until it is completed).
     pub env_motions: Vec<usize>,
-    pub actor_norm: ObsNormalizer,
-    pub critic_norm: ObsNormalizer,
-    pub reward_scaler: RewardScaler,
+    /// The learner's normalisers, reward scaler and random streams (written at this level of the file).
+    #[serde(flatten)]
+    pub learner: LearnerState,
     pub aps: ApsState,
-    pub action_rng: RngState,
-    pub minibatch_rng: RngState,
     /// The current learning rate when it adapts to the KL ([`crate::PpoConfig::desired_kl`]).
     #[serde(default)]
     pub adaptive_lr: Option<f64>,
@@ -272,19 +268,8 @@ pub fn restore_ppo(ckpt: &LoadedCheckpoint, actor: &ActorConfig, critic: &Critic
     let agent = FusedAgent::from_burn(&agent).map_err(|e| LearnError::corrupt(&agent_path, e))?;
     let mut ppo = Ppo::with_agent(ckpt.config.ppo.clone(), actor, critic, ckpt.config.seed, agent)?;
     ppo.agent.load_optimizer(&ckpt.dir.join(OPTIMIZER_FILE))?;
-    let s = &ckpt.state;
-    let corrupt = |detail: String| LearnError::CorruptCheckpoint { path: ckpt.dir.join(STATE_FILE), detail };
-    if s.actor_norm.dim() != actor.obs_dim || s.critic_norm.dim() != critic.obs_dim {
-        return Err(corrupt("normaliser sizes differ from the observation sizes".into()));
-    }
-    s.actor_norm.check().map_err(|e| corrupt(format!("actor_norm: {e}")))?;
-    s.critic_norm.check().map_err(|e| corrupt(format!("critic_norm: {e}")))?;
-    s.reward_scaler.check(ckpt.config.ppo.num_envs).map_err(|e| corrupt(format!("reward_scaler: {e}")))?;
-    ppo.actor_norm = s.actor_norm.clone();
-    ppo.critic_norm = s.critic_norm.clone();
-    ppo.reward_scaler = s.reward_scaler.clone();
-    ppo.action_rng = s.action_rng.restore().map_err(corrupt)?;
-    ppo.minibatch_rng = s.minibatch_rng.restore().map_err(corrupt)?;
+    ppo.restore(&ckpt.state.learner)
+        .map_err(|detail| LearnError::CorruptCheckpoint { path: ckpt.dir.join(STATE_FILE), detail })?;
     Ok(ppo)
 }
 

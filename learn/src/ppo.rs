@@ -15,6 +15,7 @@ use std::time::Instant;
 
 use ictrl_sim::env::RewardTerms;
 use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -25,7 +26,7 @@ use crate::error::{LearnError, Result};
 use crate::fused::{FusedAgent, PolicyNet, ValueNet};
 use crate::networks::{ActorConfig, CriticConfig, HALF_LN_2PI};
 use crate::normalizer::{ObsNormalizer, RewardScaler};
-use crate::rng::{derive_seed, stream};
+use crate::rng::{RngState, derive_seed, stream};
 use crate::rollout::{EpisodeRecord, RolloutEnv};
 
 /// The learner: agent (with its Adam state), normalisers, random streams and the rollout buffer.
@@ -43,6 +44,17 @@ pub struct Ppo {
     /// Shuffles the minibatches.
     pub minibatch_rng: ChaCha8Rng,
     buffer: RolloutBuffer,
+}
+
+/// Everything a learner keeps besides its weights and optimizer moments: the observation normalisers, the
+/// reward scaler and the random streams. A checkpoint saves it as one value and a resume restores it as one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnerState {
+    pub actor_norm: ObsNormalizer,
+    pub critic_norm: ObsNormalizer,
+    pub reward_scaler: RewardScaler,
+    pub action_rng: RngState,
+    pub minibatch_rng: RngState,
 }
 
 /// Losses and diagnostics of one update (means over the minibatches taken).
@@ -83,6 +95,36 @@ pub struct IterationStats {
 }
 
 impl Ppo {
+    /// The learner's state besides its weights (see [`LearnerState`]).
+    pub fn state(&self) -> LearnerState {
+        LearnerState {
+            actor_norm: self.actor_norm.clone(),
+            critic_norm: self.critic_norm.clone(),
+            reward_scaler: self.reward_scaler.clone(),
+            action_rng: RngState::capture(&self.action_rng),
+            minibatch_rng: RngState::capture(&self.minibatch_rng),
+        }
+    }
+
+    /// Puts a saved state back; `Err` names what does not fit this learner (sizes, values) and changes nothing.
+    pub fn restore(&mut self, state: &LearnerState) -> std::result::Result<(), String> {
+        if state.actor_norm.dim() != self.actor_config.obs_dim || state.critic_norm.dim() != self.critic_config.obs_dim
+        {
+            return Err("normaliser sizes differ from the observation sizes".into());
+        }
+        state.actor_norm.check().map_err(|e| format!("actor_norm: {e}"))?;
+        state.critic_norm.check().map_err(|e| format!("critic_norm: {e}"))?;
+        state.reward_scaler.check(self.config.num_envs).map_err(|e| format!("reward_scaler: {e}"))?;
+        let action_rng = state.action_rng.restore()?;
+        let minibatch_rng = state.minibatch_rng.restore()?;
+        self.actor_norm = state.actor_norm.clone();
+        self.critic_norm = state.critic_norm.clone();
+        self.reward_scaler = state.reward_scaler.clone();
+        self.action_rng = action_rng;
+        self.minibatch_rng = minibatch_rng;
+        Ok(())
+    }
+
     /// A fresh learner for environments of the given sizes.
     pub fn new(config: PpoConfig, actor: &ActorConfig, critic: &CriticConfig, seed: u64) -> Result<Self> {
         Self::with_agent(config, actor, critic, seed, FusedAgent::new(actor, critic)?)

@@ -41,7 +41,7 @@ use crate::error::{LearnError, Result};
 use crate::metrics::{self, MetricsLine};
 use crate::eval::check_tracks;
 use crate::ppo::{IterationStats, Ppo};
-use crate::rng::{RngState, derive_seed, stream};
+use crate::rng::{derive_seed, stream};
 use crate::rollout::TrainEnvs;
 
 /// One iteration's log (CleanRL metric names; see [`IterationLog::metrics`]).
@@ -210,12 +210,8 @@ pub fn train_with(
             elapsed_s: 0.0,
             episodes_started: 0,
             env_motions: Vec::new(),
-            actor_norm: ppo.actor_norm.clone(),
-            critic_norm: ppo.critic_norm.clone(),
-            reward_scaler: ppo.reward_scaler.clone(),
+            learner: ppo.state(),
             aps: aps.state(),
-            action_rng: RngState::capture(&ppo.action_rng),
-            minibatch_rng: RngState::capture(&ppo.minibatch_rng),
             adaptive_lr: None,
         };
         (run_config, ppo, aps, state)
@@ -337,12 +333,8 @@ fn save(
 ) -> Result<PathBuf> {
     state.episodes_started = envs.episodes_started();
     state.env_motions = envs.env_motions();
-    state.actor_norm = ppo.actor_norm.clone();
-    state.critic_norm = ppo.critic_norm.clone();
-    state.reward_scaler = ppo.reward_scaler.clone();
+    state.learner = ppo.state();
     state.aps = envs.aps().state();
-    state.action_rng = RngState::capture(&ppo.action_rng);
-    state.minibatch_rng = RngState::capture(&ppo.minibatch_rng);
     checkpoint::save(out_dir, config, ppo, state, joints.to_vec())
 }
 

@@ -9,7 +9,6 @@ use std::sync::atomic::AtomicBool;
 
 use common::{quick_config, robot, standing, template, tmpdir};
 use ictrl_learn::checkpoint::{self, CHECKPOINT_FORMAT, TrainState};
-use ictrl_learn::rng::RngState;
 use ictrl_learn::{Aps, CheckpointPolicy, EvalOptions, LearnError, Ppo, TrainEnvs, evaluate_checkpoint, train};
 use ictrl_sim::env::{ObsLayout, Track};
 
@@ -43,12 +42,8 @@ fn a_restored_learner_continues_bit_exactly() {
         elapsed_s: 1.5,
         episodes_started: envs.episodes_started(),
         env_motions: envs.env_motions(),
-        actor_norm: ppo.actor_norm.clone(),
-        critic_norm: ppo.critic_norm.clone(),
-        reward_scaler: ppo.reward_scaler.clone(),
+        learner: ppo.state(),
         aps: envs.aps().state(),
-        action_rng: RngState::capture(&ppo.action_rng),
-        minibatch_rng: RngState::capture(&ppo.minibatch_rng),
         adaptive_lr: Some(2e-4),
     };
     let out = tmpdir("roundtrip");
