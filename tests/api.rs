@@ -229,6 +229,47 @@ fn a_rollout_without_a_policy_plays_the_robot_s_library_policy() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A damaged checkpoint is the server's problem, not the request's: 500 `corrupt`, naming the file, for a
+/// rollout and an evaluation; a checkpoint that is not there is 404; and resuming a run whose saved state is
+/// damaged is refused instead of starting it afresh.
+#[test]
+fn a_damaged_checkpoint_is_a_500_naming_the_file_and_a_missing_one_a_404() {
+    let dir = temp_dir("damaged-checkpoint");
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../checkpoints/bruce-walk");
+    let broken = dir.join("broken");
+    std::fs::create_dir_all(broken.join("policy")).expect("dir");
+    std::fs::copy(shipped.join("config.json"), broken.join("config.json")).expect("copy");
+    for f in ["config.json", "normalizer.json"] {
+        std::fs::copy(shipped.join("policy").join(f), broken.join("policy").join(f)).expect("copy");
+    }
+    let actor = std::fs::read(shipped.join("policy/actor.bpk")).expect("actor");
+    std::fs::write(broken.join("policy/actor.bpk"), &actor[..actor.len() / 2]).expect("half an actor");
+    // A run with a checkpoint whose state file is cut short.
+    let run = dir.join("cut-run");
+    std::fs::create_dir_all(run.join("ckpt-00000001")).expect("dir");
+    std::fs::copy(shipped.join("config.json"), run.join("config.json")).expect("copy");
+    std::fs::copy(shipped.join("config.json"), run.join("ckpt-00000001/config.json")).expect("copy");
+    std::fs::write(run.join("ckpt-00000001/state.json"), "{\"format\": ").expect("state");
+    std::fs::write(run.join("latest.json"), r#"{"checkpoint": "ckpt-00000001", "iteration": 1, "global_step": 2048}"#)
+        .expect("latest");
+    let s = Server::start(&["--checkpoints", dir.to_str().expect("utf-8")]);
+
+    let (code, body) = s.post("/api/rollouts", &json!({"robot": "bruce", "motion": "cmu_07_01", "policy": "broken"}));
+    assert_eq!((code, body["error"].as_str()), (500, Some("corrupt")), "{body}");
+    assert!(body["detail"].as_str().is_some_and(|d| d.contains("actor.bpk")), "{body}");
+    let (code, body) = s.post("/api/jobs", &json!({"kind": "eval", "checkpoint": "broken", "motions": ["cmu_07_01"]}));
+    assert_eq!((code, body["error"].as_str()), (500, Some("corrupt")), "{body}");
+    let (code, body) = s.post("/api/rollouts", &json!({"robot": "bruce", "motion": "cmu_07_01", "policy": "absent"}));
+    assert_eq!(code, 404, "{body}");
+    let (code, body) = s.post(
+        "/api/jobs",
+        &json!({"kind": "train", "name": "cut-run", "resume": true, "robot": "bruce", "motions": ["cmu_07_01"], "steps": 1024}),
+    );
+    assert_eq!(code, 500, "{body}");
+    assert!(body["detail"].as_str().is_some_and(|d| d.contains("state.json")), "{body}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The server's limits (docs/API.md, "Limits") hold, each with a 429 naming it, and free places are usable
 /// again: rollouts held at once, viewers of one rollout, oversize WebSocket messages.
 #[test]

@@ -482,8 +482,13 @@ fn train_config(state: &AppState, t: &TrainSpec, motions: &[String]) -> ApiResul
     {
         return Err(AppError::bad(format!("update_epochs must be between 1 and 64, got {n}")));
     }
+    // A run killed before its first checkpoint resumes as a new run; any other failure to read it is the answer.
     let saved = match (t.resume, &t.name) {
-        (true, Some(name)) => ictrl_learn::checkpoint::load(&state.inner.config.checkpoints_dir.join(name)).ok(),
+        (true, Some(name)) => match ictrl_learn::checkpoint::load(&state.inner.config.checkpoints_dir.join(name)) {
+            Ok(saved) => Some(saved),
+            Err(LearnError::MissingCheckpoint { .. }) => None,
+            Err(e) => return Err(e.into()),
+        },
         _ => None,
     };
     TrainChoices {
@@ -507,14 +512,14 @@ fn train_config(state: &AppState, t: &TrainSpec, motions: &[String]) -> ApiResul
         data_dir: Some(state.inner.config.data.root().to_path_buf()),
     }
     .config(saved.as_ref().map(|c| &c.config))
-    .map_err(|e| AppError::bad(e.to_string()))
+    .map_err(AppError::from)
 }
 
 fn check_eval(state: &AppState, e: &EvalSpec) -> ApiResult<Vec<String>> {
     let robot = match (&e.checkpoint, e.baseline.as_deref()) {
         (Some(id), None) => {
             let dir = checkpoint_dir(state, id)?;
-            let policy = CheckpointPolicy::load(&dir).map_err(|err| AppError::bad(err.to_string()))?;
+            let policy = CheckpointPolicy::load(&dir)?;
             if let Some(r) = &e.robot
                 && r != policy.robot()
             {
@@ -530,7 +535,7 @@ fn check_eval(state: &AppState, e: &EvalSpec) -> ApiResult<Vec<String>> {
     };
     state.robot(&robot)?;
     let motions = motion_ids(state, &e.motions)?;
-    eval_options(e, None).validate().map_err(|err| AppError::bad(err.to_string()))?;
+    eval_options(e, None).validate()?;
     Ok(motions)
 }
 

@@ -55,7 +55,7 @@ pub fn policy_for(state: &AppState, policy: &str, robot: &Arc<Robot>) -> ApiResu
         return Ok(Box::new(ZeroPolicy { dof: robot.dof() }));
     }
     let dir = checkpoint_dir(state, policy)?;
-    crate::policies::load_checkpoint_policy(&dir, robot).map_err(|e| AppError::bad(format!("{e:#}")))
+    crate::policies::load_checkpoint_policy(&dir, robot).map_err(AppError::from_context)
 }
 
 fn read<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {

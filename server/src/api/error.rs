@@ -5,6 +5,7 @@ use axum::Json;
 use axum::extract::rejection::JsonRejection;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
+use ictrl_learn::LearnError;
 use serde_json::json;
 
 #[derive(Debug)]
@@ -19,6 +20,8 @@ pub enum AppError {
     TooLarge(String),
     /// A limit of the server (docs/API.md, "Limits") is reached: 429.
     TooMany(String),
+    /// A saved file the server needs cannot be read back (a damaged checkpoint): 500, naming the file.
+    Corrupt(String),
     Internal(anyhow::Error),
 }
 
@@ -41,7 +44,8 @@ impl std::fmt::Display for AppError {
             | AppError::Forbidden(d)
             | AppError::Unprocessable(d)
             | AppError::TooLarge(d)
-            | AppError::TooMany(d) => f.write_str(d),
+            | AppError::TooMany(d)
+            | AppError::Corrupt(d) => f.write_str(d),
             AppError::Internal(e) => write!(f, "{e:#}"),
         }
     }
@@ -59,12 +63,49 @@ impl IntoResponse for AppError {
             AppError::Unprocessable(d) => (StatusCode::UNPROCESSABLE_ENTITY, "unprocessable", d),
             AppError::TooLarge(d) => (StatusCode::PAYLOAD_TOO_LARGE, "payload_too_large", d),
             AppError::TooMany(d) => (StatusCode::TOO_MANY_REQUESTS, "too_many", d),
+            AppError::Corrupt(d) => {
+                tracing::error!("unreadable file: {d}");
+                (StatusCode::INTERNAL_SERVER_ERROR, "corrupt", d)
+            }
             AppError::Internal(e) => {
                 tracing::error!("internal error: {e:#}");
                 (StatusCode::INTERNAL_SERVER_ERROR, "internal", "internal server error".to_string())
             }
         };
         (status, Json(json!({ "error": kind, "detail": detail }))).into_response()
+    }
+}
+
+/// What a learn error is to a client: its input was bad (400), it names a checkpoint that is not there (404)
+/// or one for another robot or layout (409), or a saved file is damaged (500, naming it); `None` for an I/O
+/// failure of the server (500, detail in the log only).
+fn for_learn(e: &LearnError, detail: String) -> Option<AppError> {
+    Some(match e {
+        LearnError::Invalid(_) | LearnError::Sim(_) | LearnError::Robot(_) => AppError::BadRequest(detail),
+        LearnError::MissingCheckpoint { .. } => AppError::NotFound(detail),
+        LearnError::Mismatch { .. } | LearnError::Cancelled => AppError::Conflict(detail),
+        LearnError::CorruptCheckpoint { .. } => AppError::Corrupt(detail),
+        LearnError::Io { .. } => return None,
+    })
+}
+
+impl From<LearnError> for AppError {
+    fn from(e: LearnError) -> Self {
+        for_learn(&e, e.to_string()).unwrap_or_else(|| AppError::Internal(e.into()))
+    }
+}
+
+impl AppError {
+    /// An error from code that wraps learn errors in context: the status of the learn error inside (400 when
+    /// there is none), the whole message as detail.
+    pub fn from_context(e: anyhow::Error) -> Self {
+        let detail = format!("{e:#}");
+        let learn = e.chain().find_map(|c| c.downcast_ref::<LearnError>()).map(|l| for_learn(l, detail.clone()));
+        match learn {
+            Some(Some(mapped)) => mapped,
+            Some(None) => AppError::Internal(e),
+            None => AppError::BadRequest(detail),
+        }
     }
 }
 
