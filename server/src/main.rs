@@ -1,26 +1,9 @@
-//! `ictrl`: the command-line entry point. With no subcommand it serves the web app (issue 6).
+//! `ictrl`: the command-line entry point. With no subcommand it serves the web app.
 
 use std::process::ExitCode;
 
 use clap::Parser;
-
-mod api;
-mod jobs;
-mod recording;
-mod policies;
-mod references;
-mod rollouts;
-mod cli;
-mod commands;
-
-/// The message of a caught panic (the text given to `panic!`, or empty).
-pub(crate) fn panic_text(panic: &Box<dyn std::any::Any + Send>) -> String {
-    panic
-        .downcast_ref::<String>()
-        .cloned()
-        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-        .unwrap_or_default()
-}
+use ictrl_server::{cli, commands};
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
