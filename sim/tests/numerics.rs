@@ -37,7 +37,13 @@ fn random_and_extreme_actions_on_every_robot_never_panic_and_end_by_a_named_reas
     let data = DataDir::resolve(None).expect("data directory");
     let config = EnvConfig { terrain: TerrainKind::Rough, ..EnvConfig::default() };
     assert!(config.randomization.sensor_noise && config.randomization.pd_gains, "training randomization is on");
-    for name in robot_names() {
+    // ICTRL_NUMERICS_ROBOTS=jvrc1,atlas runs those robots only (a long run one robot at a time).
+    let only: Option<Vec<String>> =
+        std::env::var("ICTRL_NUMERICS_ROBOTS").ok().map(|v| v.split(',').map(|s| s.trim().to_string()).collect());
+    if let Some(only) = &only {
+        assert!(only.iter().all(|n| robot_names().contains(&n.as_str())), "unknown robot in {only:?}");
+    }
+    for name in robot_names().into_iter().filter(|n| only.as_ref().is_none_or(|o| o.iter().any(|x| x == n))) {
         let started = Instant::now();
         let template = Arc::new(RobotTemplate::new(Arc::new(Robot::load(&data, name).expect(name))).expect(name));
         let dof = template.robot.dof();
