@@ -197,20 +197,25 @@ fn a_rollout_at_a_vanishing_speed_still_answers_its_viewer() {
     assert_eq!(s.delete(&format!("/api/rollouts/{id}")), 204);
 }
 
+/// Copies the shipped `bruce-walk` policy (config, README, eval, policy files) to `to`; returns the shipped folder.
+fn copy_bruce_walk(to: &std::path::Path) -> std::path::PathBuf {
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../checkpoints/bruce-walk");
+    std::fs::create_dir_all(to.join("policy")).expect("dir");
+    for f in ["config.json", "README.md", "eval.json"] {
+        std::fs::copy(shipped.join(f), to.join(f)).expect("copy");
+    }
+    for f in ["config.json", "actor.bpk", "normalizer.json"] {
+        std::fs::copy(shipped.join("policy").join(f), to.join("policy").join(f)).expect("copy");
+    }
+    shipped
+}
+
 /// A robot's library policy (the checkpoint `<robot>-library`) is marked in the listing and plays when a
 /// rollout names no policy; a robot without one plays the reference only.
 #[test]
 fn a_rollout_without_a_policy_plays_the_robot_s_library_policy() {
     let dir = temp_dir("library-default");
-    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../checkpoints/bruce-walk");
-    let library = dir.join("bruce-library");
-    std::fs::create_dir_all(library.join("policy")).expect("dir");
-    for f in ["config.json", "README.md", "eval.json"] {
-        std::fs::copy(shipped.join(f), library.join(f)).expect("copy");
-    }
-    for f in ["config.json", "actor.bpk", "normalizer.json"] {
-        std::fs::copy(shipped.join("policy").join(f), library.join("policy").join(f)).expect("copy");
-    }
+    copy_bruce_walk(&dir.join("bruce-library"));
     let s = Server::start(&["--checkpoints", dir.to_str().expect("utf-8")]);
     let (code, list) = s.get("/api/checkpoints");
     assert_eq!(code, 200);
@@ -235,13 +240,8 @@ fn a_rollout_without_a_policy_plays_the_robot_s_library_policy() {
 #[test]
 fn a_damaged_checkpoint_is_a_500_naming_the_file_and_a_missing_one_a_404() {
     let dir = temp_dir("damaged-checkpoint");
-    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../checkpoints/bruce-walk");
+    let shipped = copy_bruce_walk(&dir.join("broken"));
     let broken = dir.join("broken");
-    std::fs::create_dir_all(broken.join("policy")).expect("dir");
-    std::fs::copy(shipped.join("config.json"), broken.join("config.json")).expect("copy");
-    for f in ["config.json", "normalizer.json"] {
-        std::fs::copy(shipped.join("policy").join(f), broken.join("policy").join(f)).expect("copy");
-    }
     let actor = std::fs::read(shipped.join("policy/actor.bpk")).expect("actor");
     std::fs::write(broken.join("policy/actor.bpk"), &actor[..actor.len() / 2]).expect("half an actor");
     // A run with a checkpoint whose state file is cut short.
