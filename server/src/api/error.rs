@@ -6,6 +6,8 @@ use axum::extract::rejection::JsonRejection;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use ictrl_learn::LearnError;
+
+use crate::jobs::JobError;
 use serde_json::json;
 
 #[derive(Debug)]
@@ -95,6 +97,19 @@ impl From<LearnError> for AppError {
     }
 }
 
+impl From<JobError> for AppError {
+    fn from(e: JobError) -> Self {
+        match e {
+            JobError::Invalid(d) => AppError::BadRequest(d),
+            JobError::NotFound(d) => AppError::NotFound(d),
+            JobError::Conflict(d) => AppError::Conflict(d),
+            JobError::TooMany(d) => AppError::TooMany(d),
+            JobError::Learn(e) => e.into(),
+            JobError::Internal(e) => AppError::Internal(e),
+        }
+    }
+}
+
 impl AppError {
     /// An error from code that wraps learn errors in context: the status of the learn error inside (400 when
     /// there is none), the whole message as detail.
@@ -138,10 +153,5 @@ pub type ApiResult<T> = Result<T, AppError>;
 
 /// Checks an id from a URL or body: `[A-Za-z0-9_.-]{1,64}`, not `.` or `..`, so it can never be a path.
 pub fn check_id(kind: &str, id: &str) -> ApiResult<()> {
-    let ok = !id.is_empty()
-        && id.len() <= 64
-        && id != "."
-        && id != ".."
-        && id.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
-    if ok { Ok(()) } else { Err(AppError::bad(format!("invalid {kind} id '{id}'"))) }
+    Ok(crate::jobs::check_id(kind, id)?)
 }

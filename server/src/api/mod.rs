@@ -29,7 +29,7 @@ pub const MAX_VIEWERS_PER_ROLLOUT: usize = 64;
 /// Largest WebSocket message or frame a viewer may send (bytes); a larger one closes the connection.
 pub const MAX_WS_MESSAGE_BYTES: usize = 64 * 1024;
 /// Jobs queued or running at once; more is 429 (finished jobs do not count).
-pub const MAX_ACTIVE_JOBS: usize = 16;
+pub use crate::jobs::MAX_ACTIVE_JOBS;
 
 #[derive(OpenApi)]
 #[openapi(

@@ -3,17 +3,18 @@
 use std::collections::{BTreeMap, HashMap};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use ictrl_motions::MotionLibrary;
 use ictrl_robots::{DataDir, Robot, robot_names};
+use ictrl_sim::env::Track;
 use ictrl_sim::physics::RobotTemplate;
 
 use super::error::{AppError, ApiResult};
 use crate::references::ReferenceStore;
-use crate::jobs::Jobs;
+use crate::jobs::{JobError, JobHost, JobResult, Jobs};
 use crate::rollouts::Session;
 
 /// Settings the server starts with.
@@ -43,6 +44,40 @@ pub struct Inner {
     /// Held while a user clip is added or removed (one change to the user motions folder at a time).
     pub user_motions: Mutex<()>,
     next_id: AtomicU64,
+}
+
+/// What jobs need of the server: its robots, motions, references and folders.
+impl JobHost for AppState {
+    fn new_job_id(&self) -> String {
+        self.new_id("j")
+    }
+
+    fn robot(&self, name: &str) -> JobResult<(Arc<Robot>, Arc<RobotTemplate>)> {
+        crate::jobs::check_id("robot", name)?;
+        let entry = self.inner.robots.get(name).ok_or_else(|| {
+            JobError::NotFound(format!(
+                "unknown robot '{name}'; known: {}",
+                self.inner.robots.keys().cloned().collect::<Vec<_>>().join(", ")
+            ))
+        })?;
+        Ok((entry.robot.clone(), entry.template.clone()))
+    }
+
+    fn library(&self) -> Arc<MotionLibrary> {
+        AppState::library(self)
+    }
+
+    fn track(&self, robot: &Robot, motion: &str) -> Result<Arc<Track>> {
+        Ok(self.inner.references.get(robot, motion)?.track.clone())
+    }
+
+    fn checkpoints_dir(&self) -> &Path {
+        &self.inner.config.checkpoints_dir
+    }
+
+    fn data_root(&self) -> &Path {
+        self.inner.config.data.root()
+    }
 }
 
 /// The state every handler gets (cheap to clone).
