@@ -367,55 +367,128 @@ impl TrainConfig {
     }
 }
 
-/// What a user chooses for a training run: the flags of `ictrl train` and the fields of a train job of the
-/// jobs API, which both turn them into a [`TrainConfig`] here. Everything not chosen keeps its default.
-#[derive(Debug, Clone)]
-pub struct TrainChoices {
+/// Every option of a training run, in one shape for every front end: `ictrl train` (its flags are these
+/// names with dashes), the train jobs of the API (`{kind: "train", name, resume, motions, ...options}`) and
+/// the browser's training form. What the run trains on (robot aside: the motions) each front end selects in
+/// its own syntax and passes to [`Self::resolve`] as ids. An option left out takes the recipe's default in a
+/// new run; for a resumed run see [`Self::resolve`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainOptions {
     pub robot: String,
-    pub motions: Vec<String>,
-    pub seed: u64,
-    pub budget: Budget,
+    /// Wall-clock budget of this call (minutes).
+    #[serde(default)]
+    pub minutes: Option<f64>,
+    /// Budget in environment steps, counted over the whole run (a resumed run's earlier steps included).
+    /// With `minutes` too, the run stops at whichever comes first; at least one is needed.
+    #[serde(default)]
+    pub steps: Option<u64>,
+    /// The residual bounds δ (default: the paper's).
+    #[serde(default)]
     pub delta: Delta,
+    /// Domain randomization (default on).
+    #[serde(default = "yes")]
+    pub dr: bool,
+    #[serde(default)]
     pub terrain: TerrainKind,
-    pub domain_randomization: bool,
-    pub num_envs: Option<usize>,
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// Parallel environments (default 32, at most 256).
+    #[serde(default)]
+    pub envs: Option<usize>,
+    /// Steps per environment per iteration (default 64, at most 4096).
+    #[serde(default)]
     pub num_steps: Option<usize>,
-    /// PPO epochs per batch and minibatches per epoch (a new run's; a resumed run keeps its own).
+    /// PPO epochs over each batch (default 4, at most 64).
+    #[serde(default)]
     pub update_epochs: Option<usize>,
+    /// Minibatches per epoch (default 4).
+    #[serde(default)]
     pub num_minibatches: Option<usize>,
-    /// Fraction of random-start episodes; `None` keeps the resumed run's (0 for a new run).
-    pub rsi_fraction: Option<f64>,
-    /// Target KL of the adaptive learning rate; `None` keeps the resumed run's (constant for a new run).
-    pub desired_kl: Option<f64>,
-    /// Training with reference noise (ours): every episode draws σ uniformly from `[0, ref_noise_deg]`
-    /// (degrees) for the Gaussian noise on `q_ref`, the noise of the robustness evaluation; `None` keeps the
-    /// resumed run's (0 for a new run).
-    pub ref_noise_deg: Option<f64>,
-    /// End a training episode when the root strays more than the success radius from the reference (a new
-    /// run's; a resumed run keeps its own). `None`: off.
-    pub end_on_root_deviation: Option<bool>,
+    /// Checkpoint every this many iterations (default 10).
+    #[serde(default)]
     pub checkpoint_every: Option<u64>,
+    /// Complete checkpoints kept (default 2).
+    #[serde(default)]
     pub keep_checkpoints: Option<usize>,
-    pub data_dir: Option<PathBuf>,
+    /// Fraction of episodes started at a random frame instead of the scheduler's clip start (default 0).
+    #[serde(default)]
+    pub rsi: Option<f64>,
+    /// Adapt the learning rate to keep each update's KL near this (default: a constant learning rate).
+    #[serde(default)]
+    pub desired_kl: Option<f64>,
+    /// Reference noise in training: each episode draws σ uniformly from `[0, ref_noise_deg]` degrees for the
+    /// Gaussian noise on `q_ref` (default 0).
+    #[serde(default)]
+    pub ref_noise_deg: Option<f64>,
+    /// End training episodes when the root strays beyond the success radius (default off).
+    #[serde(default)]
+    pub end_on_root_deviation: bool,
 }
 
-impl TrainChoices {
-    /// The configuration of a run with these choices, checked. `resumed` is the configuration of the run
-    /// being resumed, if any (the trainer keeps its network, PPO and APS settings and takes from here only
-    /// what a resumed call may change).
-    pub fn config(&self, resumed: Option<&TrainConfig>) -> Result<TrainConfig> {
+fn yes() -> bool {
+    true
+}
+
+fn one() -> u64 {
+    1
+}
+
+/// Largest `envs` a run may ask for.
+pub const MAX_OPTION_ENVS: usize = 256;
+/// Largest `num_steps` a run may ask for.
+pub const MAX_OPTION_NUM_STEPS: usize = 4096;
+/// Largest `update_epochs` a run may ask for.
+pub const MAX_OPTION_UPDATE_EPOCHS: usize = 64;
+
+impl TrainOptions {
+    /// Options for `robot` with every default and the given budget.
+    pub fn new(robot: &str, budget: Budget) -> Self {
+        Self {
+            robot: robot.to_string(),
+            minutes: budget.minutes,
+            steps: budget.steps,
+            delta: Delta::default(),
+            dr: true,
+            terrain: TerrainKind::default(),
+            seed: 1,
+            envs: None,
+            num_steps: None,
+            update_epochs: None,
+            num_minibatches: None,
+            checkpoint_every: None,
+            keep_checkpoints: None,
+            rsi: None,
+            desired_kl: None,
+            ref_noise_deg: None,
+            end_on_root_deviation: false,
+        }
+    }
+
+    /// The configuration of a run with these options on `motions`, checked; `data_dir` is recorded in it.
+    ///
+    /// The resume rule lives here and only here. `saved` is the configuration of the run being resumed: it
+    /// keeps its robot, motions, networks, PPO recipe, observation, rewards and randomization (its policy
+    /// depends on them); a call may change its budget, checkpointing, random-start fraction, adaptive
+    /// learning rate and reference noise, and the last three keep the saved values when not given.
+    pub fn resolve(&self, motions: &[String], data_dir: Option<PathBuf>, saved: Option<&TrainConfig>) -> Result<TrainConfig> {
+        let bound = |name: &str, v: Option<usize>, max: usize| match v {
+            Some(n) if n == 0 || n > max => Err(LearnError::Invalid(format!("{name} must be between 1 and {max}, got {n}"))),
+            _ => Ok(()),
+        };
+        bound("envs", self.envs, MAX_OPTION_ENVS)?;
+        bound("num_steps", self.num_steps, MAX_OPTION_NUM_STEPS)?;
+        bound("update_epochs", self.update_epochs, MAX_OPTION_UPDATE_EPOCHS)?;
         let mut config = TrainConfig::new(&self.robot);
-        config.motions = self.motions.clone();
+        config.motions = motions.to_vec();
         config.seed = self.seed;
-        config.budget = self.budget.clone();
-        config.data_dir = self.data_dir.clone();
         config.env = EnvConfig {
             delta: self.delta,
             terrain: self.terrain,
-            randomization: if self.domain_randomization { Randomization::default() } else { Randomization::OFF },
+            randomization: if self.dr { Randomization::default() } else { Randomization::OFF },
             ..EnvConfig::default()
         };
-        if let Some(n) = self.num_envs {
+        if let Some(n) = self.envs {
             config.ppo.num_envs = n;
         }
         if let Some(n) = self.num_steps {
@@ -428,18 +501,42 @@ impl TrainChoices {
         if let Some(n) = self.num_minibatches {
             config.ppo.num_minibatches = n;
         }
-        config.aps.rsi_fraction = self.rsi_fraction.or(resumed.map(|c| c.aps.rsi_fraction)).unwrap_or(0.0);
-        config.ppo.desired_kl = self.desired_kl.or(resumed.and_then(|c| c.ppo.desired_kl));
-        config.env.ref_noise_max_deg = self.ref_noise_deg.or(resumed.map(|c| c.env.ref_noise_max_deg)).unwrap_or(0.0);
-        config.env.termination.end_on_root_deviation = self.end_on_root_deviation.unwrap_or(false);
+        config.env.termination.end_on_root_deviation = self.end_on_root_deviation;
+        config.aps.rsi_fraction = self.rsi.or(saved.map(|c| c.aps.rsi_fraction)).unwrap_or(0.0);
+        config.ppo.desired_kl = self.desired_kl.or(saved.and_then(|c| c.ppo.desired_kl));
+        config.env.ref_noise_max_deg = self.ref_noise_deg.or(saved.map(|c| c.env.ref_noise_max_deg)).unwrap_or(0.0);
+        config.budget = Budget { minutes: self.minutes, steps: self.steps };
         if let Some(k) = self.checkpoint_every {
             config.checkpoint_every = k;
         }
         if let Some(k) = self.keep_checkpoints {
             config.keep_checkpoints = k;
         }
+        config.data_dir = data_dir;
+        let config = match saved {
+            Some(saved) => saved.resumed_with(&config),
+            None => config,
+        };
         config.validate()?;
         Ok(config)
+    }
+}
+
+impl TrainConfig {
+    /// This saved run continued with what `call` may change (the resume rule of [`TrainOptions::resolve`]):
+    /// budget, checkpointing, data directory, random-start fraction, adaptive learning rate and reference
+    /// noise from `call`, everything else from `self`.
+    pub fn resumed_with(&self, call: &TrainConfig) -> TrainConfig {
+        TrainConfig {
+            aps: ApsConfig { rsi_fraction: call.aps.rsi_fraction, ..self.aps.clone() },
+            env: EnvConfig { ref_noise_max_deg: call.env.ref_noise_max_deg, ..self.env.clone() },
+            ppo: PpoConfig { desired_kl: call.ppo.desired_kl, ..self.ppo.clone() },
+            budget: call.budget.clone(),
+            checkpoint_every: call.checkpoint_every,
+            keep_checkpoints: call.keep_checkpoints,
+            data_dir: call.data_dir.clone(),
+            ..self.clone()
+        }
     }
 }
 
@@ -447,54 +544,71 @@ impl TrainChoices {
 mod tests {
     use super::*;
 
-    fn choices() -> TrainChoices {
-        TrainChoices {
-            robot: "bruce".into(),
-            motions: vec!["cmu_07_01".into()],
-            seed: 1,
-            budget: Budget::steps(64),
-            delta: Delta::default(),
-            terrain: TerrainKind::Flat,
-            domain_randomization: true,
-            num_envs: None,
-            num_steps: None,
-            update_epochs: None,
-            num_minibatches: None,
-            rsi_fraction: None,
-            desired_kl: None,
-            ref_noise_deg: None,
-            end_on_root_deviation: None,
-            checkpoint_every: None,
-            keep_checkpoints: None,
-            data_dir: None,
-        }
+    fn options() -> TrainOptions {
+        TrainOptions::new("bruce", Budget::steps(64))
+    }
+
+    fn resolve(o: TrainOptions, saved: Option<&TrainConfig>) -> Result<TrainConfig> {
+        o.resolve(&["cmu_07_01".to_string()], None, saved)
     }
 
     #[test]
     fn choices_not_given_keep_the_resumed_run_s_and_bad_ones_are_refused() {
-        let fresh = choices().config(None).expect("fresh");
+        let fresh = resolve(options(), None).expect("fresh");
         assert_eq!((fresh.aps.rsi_fraction, fresh.ppo.desired_kl, fresh.env.ref_noise_max_deg), (0.0, None, 0.0));
-        let noisy = TrainChoices { ref_noise_deg: Some(5.0), rsi_fraction: Some(0.5), desired_kl: Some(0.01), ..choices() }
-            .config(None)
-            .expect("noisy");
+        let noisy =
+            resolve(TrainOptions { ref_noise_deg: Some(5.0), rsi: Some(0.5), desired_kl: Some(0.01), ..options() }, None)
+                .expect("noisy");
         assert_eq!((noisy.aps.rsi_fraction, noisy.ppo.desired_kl, noisy.env.ref_noise_max_deg), (0.5, Some(0.01), 5.0));
-        let resumed = choices().config(Some(&noisy)).expect("resumed");
+        let resumed = resolve(options(), Some(&noisy)).expect("resumed");
         assert_eq!((resumed.aps.rsi_fraction, resumed.ppo.desired_kl, resumed.env.ref_noise_max_deg), (0.5, Some(0.01), 5.0));
-        let changed = TrainChoices { ref_noise_deg: Some(0.0), ..choices() }.config(Some(&noisy)).expect("changed");
+        let changed = resolve(TrainOptions { ref_noise_deg: Some(0.0), ..options() }, Some(&noisy)).expect("changed");
         assert_eq!(changed.env.ref_noise_max_deg, 0.0);
         for bad in [f64::NAN, -1.0, 91.0] {
-            let err = TrainChoices { ref_noise_deg: Some(bad), ..choices() }.config(None).expect_err("bad noise");
+            let err = resolve(TrainOptions { ref_noise_deg: Some(bad), ..options() }, None).expect_err("bad noise");
             assert!(err.to_string().contains("noise"), "{err}");
         }
     }
 
     #[test]
     fn the_update_recipe_is_a_choice_checked_against_the_batch() {
-        let c = TrainChoices { update_epochs: Some(2), num_minibatches: Some(8), ..choices() }.config(None).expect("ok");
+        let c = resolve(TrainOptions { update_epochs: Some(2), num_minibatches: Some(8), ..options() }, None).expect("ok");
         assert_eq!((c.ppo.update_epochs, c.ppo.num_minibatches, c.ppo.minibatch_size()), (2, 8, 256));
-        let err = TrainChoices { update_epochs: Some(0), ..choices() }.config(None).expect_err("0 epochs");
+        let err = resolve(TrainOptions { update_epochs: Some(0), ..options() }, None).expect_err("0 epochs");
         assert!(err.to_string().contains("update_epochs"), "{err}");
-        let err = TrainChoices { num_minibatches: Some(4096), ..choices() }.config(None).expect_err("too many");
+        let err = resolve(TrainOptions { num_minibatches: Some(4096), ..options() }, None).expect_err("too many");
         assert!(err.to_string().contains("num_minibatches"), "{err}");
+    }
+
+    /// A resumed run keeps what its policy depends on, whatever the call asks; the call's budget and
+    /// checkpointing apply; the options read from JSON refuse unknown keys.
+    #[test]
+    fn a_resumed_run_keeps_its_recipe_and_takes_the_call_s_budget() {
+        let saved = resolve(TrainOptions { envs: Some(8), update_epochs: Some(2), dr: false, ..options() }, None)
+            .expect("saved");
+        let call = TrainOptions {
+            envs: Some(16),
+            update_epochs: Some(3),
+            dr: true,
+            seed: 9,
+            steps: Some(4096),
+            keep_checkpoints: Some(7),
+            ..options()
+        };
+        let resumed = resolve(call, Some(&saved)).expect("resumed");
+        assert_eq!((resumed.ppo.num_envs, resumed.ppo.update_epochs, resumed.seed), (8, 2, 1));
+        assert_eq!(resumed.env.randomization, Randomization::OFF);
+        assert_eq!((resumed.budget.steps, resumed.keep_checkpoints), (Some(4096), 7));
+        for (bad, word) in [(TrainOptions { envs: Some(0), ..options() }, "envs"),
+            (TrainOptions { num_steps: Some(5000), ..options() }, "num_steps"),
+            (TrainOptions { steps: None, ..options() }, "budget")]
+        {
+            let err = resolve(bad, None).expect_err(word);
+            assert!(err.to_string().contains(word), "{err}");
+        }
+        let read: TrainOptions = serde_json::from_str(r#"{"robot": "g1", "minutes": 5, "rsi": 0.5}"#).expect("json");
+        assert_eq!((read.robot.as_str(), read.minutes, read.rsi, read.dr, read.seed), ("g1", Some(5.0), Some(0.5), true, 1));
+        let err = serde_json::from_str::<TrainOptions>(r#"{"robot": "g1", "rsi_fraction": 0.5}"#).expect_err("unknown");
+        assert!(err.to_string().contains("rsi_fraction"), "{err}");
     }
 }

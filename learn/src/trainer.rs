@@ -30,7 +30,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use ictrl_robots::{DataDir, Robot};
-use ictrl_sim::env::{EnvConfig, ObsLayout, RewardTerms, Track};
+use ictrl_sim::env::{ObsLayout, RewardTerms, Track};
 use ictrl_sim::physics::RobotTemplate;
 use serde::{Deserialize, Serialize};
 
@@ -164,16 +164,7 @@ pub fn train_with(
                 detail: format!("the run trains motions {:?}, the tracks given are {:?}", saved.motions, motion_ids),
             });
         }
-        let run_config = TrainConfig {
-            aps: crate::aps::ApsConfig { rsi_fraction: config.aps.rsi_fraction, ..saved.aps.clone() },
-            env: EnvConfig { ref_noise_max_deg: config.env.ref_noise_max_deg, ..saved.env.clone() },
-            ppo: crate::config::PpoConfig { desired_kl: config.ppo.desired_kl, ..saved.ppo.clone() },
-            budget: config.budget.clone(),
-            checkpoint_every: config.checkpoint_every,
-            keep_checkpoints: config.keep_checkpoints,
-            data_dir: config.data_dir.clone(),
-            ..saved.clone()
-        };
+        let run_config = saved.resumed_with(&config);
         run_config.validate()?;
         let (actor_dim, critic_dim) = obs_dims(&run_config, dof);
         let ppo = checkpoint::restore_ppo(

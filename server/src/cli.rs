@@ -213,8 +213,8 @@ pub struct TrainArgs {
     pub robot: String,
     #[command(flatten)]
     pub motions: MotionSelection,
-    /// Wall-clock budget of this call.
-    #[arg(long, conflicts_with = "steps")]
+    /// Wall-clock budget of this call (with --steps too: whichever comes first).
+    #[arg(long)]
     pub minutes: Option<f64>,
     /// Budget in environment steps (total over the run, including resumed calls).
     #[arg(long)]
@@ -257,15 +257,45 @@ pub struct TrainArgs {
     /// Write a checkpoint every this many iterations (default 10; also at the end and on Ctrl-C).
     #[arg(long)]
     pub checkpoint_every: Option<u64>,
-    /// Parallel environments (default from the PPO config).
+    /// Parallel environments (default 32; a new run's setting, kept on --resume).
     #[arg(long)]
     pub envs: Option<usize>,
+    /// Steps per environment per iteration (default 64; a new run's setting, kept on --resume).
+    #[arg(long)]
+    pub num_steps: Option<usize>,
     /// PPO epochs over each batch (default 4; a new run's setting, kept on --resume).
     #[arg(long)]
     pub update_epochs: Option<usize>,
     /// Minibatches per epoch (default 4; a new run's setting, kept on --resume).
     #[arg(long)]
     pub num_minibatches: Option<usize>,
+}
+
+/// The flags of `ictrl train` as the options every front end shares (the motion selection aside).
+impl TryFrom<&TrainArgs> for ictrl_learn::TrainOptions {
+    type Error = anyhow::Error;
+
+    fn try_from(a: &TrainArgs) -> anyhow::Result<Self> {
+        Ok(Self {
+            robot: a.robot.clone(),
+            minutes: a.minutes,
+            steps: a.steps,
+            delta: a.delta.delta()?,
+            dr: !a.no_dr,
+            terrain: a.terrain,
+            seed: a.seed,
+            envs: a.envs,
+            num_steps: a.num_steps,
+            update_epochs: a.update_epochs,
+            num_minibatches: a.num_minibatches,
+            checkpoint_every: a.checkpoint_every,
+            keep_checkpoints: a.keep_checkpoints,
+            rsi: a.rsi,
+            desired_kl: a.desired_kl,
+            ref_noise_deg: a.ref_noise_deg,
+            end_on_root_deviation: a.end_on_root_deviation,
+        })
+    }
 }
 
 #[derive(Debug, Args)]

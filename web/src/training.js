@@ -121,6 +121,8 @@ export class Training extends EventTarget {
     else sel.value = this.checkpoints.find((c) => c.robot === robot && c.library)?.id ?? 'zero';
   }
 
+  // The body of POST /api/jobs; a train job's fields are the shared training options (TrainOptions,
+  // learn/src/config.rs; docs/API.md).
   #spec() {
     const robot = $('#job-robot').value;
     const motions = this.#motionsValue();

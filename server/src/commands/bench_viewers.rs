@@ -20,6 +20,7 @@ use tokio_tungstenite::tungstenite::Message;
 use crate::api::{AppState, ServerConfig, app};
 use crate::cli::ViewersArgs;
 use crate::jobs::{JobSpec, MotionsSpec, TrainSpec};
+use ictrl_learn::{Budget, TrainOptions};
 
 /// The longest soak `--seconds` asks for (a year).
 const MAX_SECONDS: f64 = 365.0 * 86_400.0;
@@ -248,26 +249,15 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
     let train_job = if args.no_train {
         None
     } else {
+        let options = TrainOptions {
+            checkpoint_every: Some(1_000_000),
+            ..TrainOptions::new(&args.robot, Budget { minutes: Some(seconds / 60.0 + 5.0), steps: None })
+        };
         let spec = JobSpec::Train(TrainSpec {
-            robot: args.robot.clone(),
-            motions: MotionsSpec::Ids(vec![args.motion.clone()]),
-            minutes: Some(seconds / 60.0 + 5.0),
-            steps: None,
             name: Some("bench-train".into()),
             resume: false,
-            delta: Default::default(),
-            dr: true,
-            terrain: Default::default(),
-            seed: 1,
-            envs: None,
-            num_steps: None,
-            update_epochs: None,
-            num_minibatches: None,
-            checkpoint_every: Some(1_000_000),
-            rsi: None,
-            desired_kl: None,
-            ref_noise_deg: None,
-            end_on_root_deviation: false,
+            motions: MotionsSpec::Ids(vec![args.motion.clone()]),
+            options,
         });
         let job = state.inner.jobs.start(&state, spec)?;
         // Let it reach its first iteration so the viewers compete with a running trainer.

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
-use ictrl_learn::{Budget, EvalOptions, TrainChoices};
+use ictrl_learn::{EvalOptions, TrainOptions};
 use ictrl_motions::{MotionChoice, MotionLibrary, SelectError};
 use ictrl_robots::{DataDir, Robot};
 use ictrl_sim::env::{EnvConfig, Track};
@@ -67,37 +67,16 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
     let robot = Robot::load(data, &args.robot)?;
     let lib = MotionLibrary::from_data(data)?;
     let ids = motion_ids(&lib, &args.motions)?;
-    let budget = match (args.minutes, args.steps) {
-        (Some(m), None) => Budget::minutes(super::positive("minutes", m)?),
-        (None, Some(n)) => Budget::steps(n),
-        _ => bail!("give exactly one of --minutes M or --steps N"),
-    };
+    if let Some(m) = args.minutes {
+        super::positive("minutes", m)?;
+    }
     let has_checkpoint = ictrl_learn::checkpoint::read_latest(&args.out)?.is_some();
     if args.resume && args.out.is_dir() && !has_checkpoint {
         eprintln!("{} has no checkpoint yet (the run stopped before its first): starting it again", args.out.display());
     }
     let saved = if args.resume && has_checkpoint { Some(ictrl_learn::checkpoint::load(&args.out)?.config) } else { None };
-    let config = TrainChoices {
-        robot: robot.name().to_string(),
-        motions: ids.clone(),
-        seed: args.seed,
-        budget,
-        delta: args.delta.delta()?,
-        terrain: args.terrain,
-        domain_randomization: !args.no_dr,
-        num_envs: args.envs,
-        num_steps: None,
-        update_epochs: args.update_epochs,
-        num_minibatches: args.num_minibatches,
-        rsi_fraction: args.rsi,
-        desired_kl: args.desired_kl,
-        ref_noise_deg: args.ref_noise_deg,
-        end_on_root_deviation: args.end_on_root_deviation.then_some(true),
-        checkpoint_every: args.checkpoint_every,
-        keep_checkpoints: args.keep_checkpoints,
-        data_dir: Some(data.root().to_path_buf()),
-    }
-    .config(saved.as_ref())?;
+    let options = TrainOptions::try_from(args)?;
+    let config = options.resolve(&ids, Some(data.root().to_path_buf()), saved.as_ref())?;
     eprintln!("retargeting {} motion(s) onto {} ...", ids.len(), robot.name());
     let tracks = tracks(data, &robot, &ids)?;
     let cancel = cancel_on_ctrl_c()?;

@@ -246,7 +246,7 @@ fn is_cancel(e: &anyhow::Error) -> bool {
 
 fn robot_of(spec: &JobSpec) -> Option<String> {
     match spec {
-        JobSpec::Train(t) => Some(t.robot.clone()),
+        JobSpec::Train(t) => Some(t.options.robot.clone()),
         JobSpec::Eval(e) => e.robot.clone(),
     }
 }
@@ -366,7 +366,7 @@ impl Jobs {
     }
 
     fn check_train(&self, host: &impl JobHost, t: &TrainSpec) -> JobResult<(Vec<String>, PathBuf)> {
-        host.robot(&t.robot)?;
+        host.robot(&t.options.robot)?;
         let motions = spec::motion_ids(host, &t.motions)?;
         spec::train_config(host, t, &motions)?; // checks every option
         let root = host.checkpoints_dir();
@@ -387,7 +387,7 @@ impl Jobs {
             (None, true) => return Err(JobError::Invalid("resume needs the name of the run to continue".into())),
             (None, false) => {
                 let stamp = jiff::Zoned::now().strftime("%Y%m%d-%H%M%S").to_string();
-                let base = format!("{}-{stamp}", t.robot);
+                let base = format!("{}-{stamp}", t.options.robot);
                 let mut dir = root.join(&base);
                 let mut k = 2;
                 while dir.exists() {
@@ -508,7 +508,10 @@ mod tests {
         ));
         std::fs::create_dir_all(host.checkpoints_dir().join("taken")).expect("dir");
         assert!(matches!(jobs.check_train(&host, &with(json!({"name": "taken"}))), Err(JobError::Conflict(_))));
-        assert!(matches!(jobs.check_train(&host, &with(json!({"envs": 0}))), Err(JobError::Invalid(_))));
+        assert!(matches!(
+            jobs.check_train(&host, &with(json!({"envs": 0}))),
+            Err(JobError::Learn(LearnError::Invalid(e))) if e.contains("envs")
+        ));
         assert!(matches!(jobs.check_train(&host, &with(json!({"robot": "h2"}))), Err(JobError::NotFound(_))));
         let (motions, dir) = jobs.check_train(&host, &with(json!({"name": "fresh"}))).expect("a valid request");
         assert_eq!((motions.as_slice(), dir), (["cmu_07_01".to_string()].as_slice(), host.checkpoints_dir().join("fresh")));

@@ -3,10 +3,11 @@
 
 use std::path::PathBuf;
 
-use ictrl_learn::{Budget, CheckpointPolicy, EvalOptions, TrainChoices, TrainConfig};
+use ictrl_learn::{CheckpointPolicy, EvalOptions, TrainConfig, TrainOptions};
 use ictrl_motions::{MotionChoice, SelectError};
 use ictrl_sim::env::{Delta, EnvConfig, TerrainKind};
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use super::{JobError, JobHost, JobResult, LearnError, check_id};
 
@@ -26,52 +27,32 @@ pub enum MotionsSpec {
     Named(String),
 }
 
-/// A training job: the options of `ictrl train`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// A training job: which run, on which motions, with which [`TrainOptions`] (the options of `ictrl train`).
+/// Written as one JSON object: `{name, resume, motions, ...options}`; a key that is none of these is refused.
+#[derive(Debug, Clone, Serialize)]
 pub struct TrainSpec {
-    pub robot: String,
-    pub motions: MotionsSpec,
-    /// Wall-clock budget of this job (minutes).
-    pub minutes: Option<f64>,
-    /// Budget in environment steps (total over the run, including a resumed run's earlier steps).
-    pub steps: Option<u64>,
     /// Checkpoint id (the run directory's name); default `<robot>-<date>-<time>`.
     pub name: Option<String>,
     /// Continue the run `name`.
-    #[serde(default)]
     pub resume: bool,
-    #[serde(default)]
-    pub delta: Delta,
-    /// Domain randomization (default on).
-    #[serde(default = "yes")]
-    pub dr: bool,
-    #[serde(default)]
-    pub terrain: TerrainKind,
-    #[serde(default = "one")]
-    pub seed: u64,
-    /// Parallel environments (default from the PPO config, 32).
-    pub envs: Option<usize>,
-    /// Steps per environment per iteration (default from the PPO config, 64).
-    pub num_steps: Option<usize>,
-    /// PPO epochs over each batch (default 4; a resumed run keeps its own).
-    pub update_epochs: Option<usize>,
-    /// Minibatches per epoch (default 4; a resumed run keeps its own).
-    pub num_minibatches: Option<usize>,
-    /// Checkpoint every this many iterations (default 10).
-    pub checkpoint_every: Option<u64>,
-    /// Fraction of episodes started at a random frame instead of the APS clip start (default 0; a resumed
-    /// run keeps its own unless given).
-    pub rsi: Option<f64>,
-    /// Adapt the learning rate to keep each update's KL near this (default: constant learning rate; a
-    /// resumed run keeps its own unless given).
-    pub desired_kl: Option<f64>,
-    /// Reference noise during training: each episode draws σ uniformly from [0, ref_noise_deg] degrees for
-    /// the Gaussian noise on q_ref (default 0; a resumed run keeps its own unless given).
-    pub ref_noise_deg: Option<f64>,
-    /// End training episodes when the root strays beyond the success radius (default false; a new run's).
-    #[serde(default)]
-    pub end_on_root_deviation: bool,
+    pub motions: MotionsSpec,
+    #[serde(flatten)]
+    pub options: TrainOptions,
+}
+
+impl<'de> Deserialize<'de> for TrainSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut fields = serde_json::Map::<String, Value>::deserialize(deserializer)?;
+        let mut take = |key: &str| fields.remove(key);
+        let name = take("name").map(serde_json::from_value).transpose().map_err(D::Error::custom)?;
+        let resume = take("resume").map(serde_json::from_value).transpose().map_err(D::Error::custom)?.unwrap_or(false);
+        let motions = take("motions").ok_or_else(|| D::Error::missing_field("motions"))?;
+        let motions = serde_json::from_value(motions).map_err(|e| D::Error::custom(format!("motions: {e}")))?;
+        // TrainOptions refuses the keys it does not know.
+        let options = serde_json::from_value(Value::Object(fields)).map_err(D::Error::custom)?;
+        Ok(Self { name, resume, motions, options })
+    }
 }
 
 /// An evaluation job: the options of `ictrl eval`.
@@ -98,12 +79,6 @@ pub struct EvalSpec {
     pub terrain: TerrainKind,
 }
 
-fn yes() -> bool {
-    true
-}
-fn one() -> u64 {
-    1
-}
 fn one_usize() -> usize {
     1
 }
@@ -134,23 +109,8 @@ pub(super) fn motion_ids(host: &impl JobHost, spec: &MotionsSpec) -> JobResult<V
 }
 
 
-/// The training configuration of a job.
+/// The training configuration of a job (every option checked; see [`TrainOptions::resolve`]).
 pub(super) fn train_config(host: &impl JobHost, t: &TrainSpec, motions: &[String]) -> JobResult<TrainConfig> {
-    if let Some(n) = t.envs
-        && (n == 0 || n > 256)
-    {
-        return Err(JobError::Invalid(format!("envs must be between 1 and 256, got {n}")));
-    }
-    if let Some(n) = t.num_steps
-        && (n == 0 || n > 4096)
-    {
-        return Err(JobError::Invalid(format!("num_steps must be between 1 and 4096, got {n}")));
-    }
-    if let Some(n) = t.update_epochs
-        && (n == 0 || n > 64)
-    {
-        return Err(JobError::Invalid(format!("update_epochs must be between 1 and 64, got {n}")));
-    }
     // A run killed before its first checkpoint resumes as a new run; any other failure to read it is the answer.
     let saved = match (t.resume, &t.name) {
         (true, Some(name)) => match ictrl_learn::checkpoint::load(&host.checkpoints_dir().join(name)) {
@@ -160,30 +120,8 @@ pub(super) fn train_config(host: &impl JobHost, t: &TrainSpec, motions: &[String
         },
         _ => None,
     };
-    TrainChoices {
-        robot: t.robot.clone(),
-        motions: motions.to_vec(),
-        seed: t.seed,
-        budget: Budget { minutes: t.minutes, steps: t.steps },
-        delta: t.delta,
-        terrain: t.terrain,
-        domain_randomization: t.dr,
-        num_envs: t.envs,
-        num_steps: t.num_steps,
-        update_epochs: t.update_epochs,
-        num_minibatches: t.num_minibatches,
-        rsi_fraction: t.rsi,
-        desired_kl: t.desired_kl,
-        ref_noise_deg: t.ref_noise_deg,
-        end_on_root_deviation: t.end_on_root_deviation.then_some(true),
-        checkpoint_every: t.checkpoint_every,
-        keep_checkpoints: None,
-        data_dir: Some(host.data_root().to_path_buf()),
-    }
-    .config(saved.as_ref().map(|c| &c.config))
-    .map_err(JobError::from)
+    Ok(t.options.resolve(motions, Some(host.data_root().to_path_buf()), saved.as_ref().map(|c| &c.config))?)
 }
-
 
 pub(super) fn check_eval(host: &impl JobHost, e: &EvalSpec) -> JobResult<Vec<String>> {
     let robot = match (&e.checkpoint, e.baseline.as_deref()) {

@@ -28,9 +28,9 @@ pub(super) fn run_train(job: &Job, host: &impl JobHost, t: &TrainSpec, motions: 
     let run_dir = job.run_dir.clone().ok_or_else(|| anyhow!("training job without a run directory"))?;
     let run_id = run_dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     let config = train_config(host, t, motions).map_err(anyhow::Error::from)?;
-    let tracks = tracks(host, &t.robot, motions)?;
+    let tracks = tracks(host, &t.options.robot, motions)?;
     let started = Instant::now();
-    let (minutes, steps) = (t.minutes, t.steps);
+    let (minutes, steps) = (t.options.minutes, t.options.steps);
     let summary = ictrl_learn::train(config, tracks, &run_dir, t.resume, job.cancel.clone(), |log: &IterationLog| {
         let mut progress = 0.0f64;
         if let Some(n) = steps {
