@@ -388,12 +388,16 @@ fn iteration_log(
     }
 }
 
+/// The iteration's line of `metrics.jsonl` (what the jobs API streams, too).
+impl From<&IterationLog> for MetricsLine {
+    fn from(log: &IterationLog) -> Self {
+        MetricsLine { iteration: log.iteration, global_step: log.global_step, time_s: log.time_s, metrics: log.metrics.clone() }
+    }
+}
+
 /// Appends the iteration's line to `metrics.jsonl`.
 fn append_metrics(out_dir: &Path, log: &IterationLog) -> Result<()> {
-    metrics::append(
-        out_dir,
-        &MetricsLine { iteration: log.iteration, global_step: log.global_step, time_s: log.time_s, metrics: log.metrics.clone() },
-    )
+    metrics::append(out_dir, &MetricsLine::from(log))
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use anyhow::{Result, anyhow};
-use ictrl_learn::{IterationLog, StopReason};
+use ictrl_learn::{IterationLog, MetricsLine, StopReason};
 use serde_json::{Value, json};
 
 use super::spec::{TrainSpec, train_config};
@@ -40,14 +40,8 @@ pub(super) fn run_train(job: &Job, host: &impl JobHost, t: &TrainSpec, motions: 
             progress = progress.max(started.elapsed().as_secs_f64() / (m * 60.0));
         }
         let progress = progress.clamp(0.0, 1.0);
-        let mut line = serde_json::Map::new();
-        line.insert("iteration".into(), json!(log.iteration));
-        line.insert("global_step".into(), json!(log.global_step));
-        line.insert("time_s".into(), json!(log.time_s));
-        for (k, v) in &log.metrics {
-            line.insert(k.clone(), json!(v));
-        }
-        let line = Value::Object(line);
+        // The same line the trainer appends to metrics.jsonl.
+        let line = serde_json::to_value(MetricsLine::from(log)).unwrap_or(Value::Null);
         let checkpoint = log.checkpoint.as_ref().map(|_| run_id.clone());
         {
             let mut s = lock(&job.status);
