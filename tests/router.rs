@@ -70,3 +70,51 @@ fn the_router_answers_in_process_as_the_server_does() {
     assert_eq!(code, StatusCode::OK);
     assert!(doc["paths"].as_object().is_some_and(|p| p.contains_key("/api/rollouts")), "{doc}");
 }
+
+/// docs/API.md and the OpenAPI document the server serves name the same routes (method and path): a route
+/// added to one and not the other fails here.
+#[test]
+fn docs_api_md_and_the_openapi_document_list_the_same_routes() {
+    let st = state("routes");
+    let (code, doc) = call(&st, get("/api/openapi.json"));
+    assert_eq!(code, StatusCode::OK);
+    // `{id}`, `{name}`, `{*path}` … all read as one parameter.
+    let normal = |path: &str| -> String {
+        let mut out = String::new();
+        let mut inside = false;
+        for c in path.chars() {
+            match c {
+                '{' => {
+                    inside = true;
+                    out.push_str("{}");
+                }
+                '}' => inside = false,
+                _ if !inside => out.push(c),
+                _ => {}
+            }
+        }
+        out
+    };
+    let mut served = std::collections::BTreeSet::new();
+    for (path, ops) in doc["paths"].as_object().expect("paths") {
+        for method in ops.as_object().expect("operations").keys() {
+            served.insert(format!("{} {}", method.to_uppercase(), normal(path)));
+        }
+    }
+    let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/API.md"))
+        .expect("docs/API.md");
+    let mut documented = std::collections::BTreeSet::new();
+    for piece in text.split('`').skip(1).step_by(2) {
+        if let Some((method, rest)) = piece.split_once(' ')
+            && matches!(method, "GET" | "POST" | "DELETE" | "PUT" | "PATCH")
+            && rest.starts_with("/api/")
+        {
+            let path = rest.split(['?', ' ']).next().unwrap_or(rest);
+            documented.insert(format!("{method} {}", normal(path)));
+        }
+    }
+    assert!(documented.len() > 20, "{documented:?}");
+    let only_doc: Vec<_> = documented.difference(&served).collect();
+    let only_served: Vec<_> = served.difference(&documented).collect();
+    assert!(only_doc.is_empty() && only_served.is_empty(), "in docs/API.md only: {only_doc:?}; served only: {only_served:?}");
+}
