@@ -4,6 +4,7 @@ import { connection, robotsApi } from './api.js';
 import { Library } from './library.js';
 import { Player } from './player.js';
 import { Training } from './training.js';
+import { store } from './store.js';
 import { $, el, fmt, toast } from './ui.js';
 import { Viewer } from './viewer.js';
 
@@ -16,7 +17,7 @@ let robots = [];
 let booted = false;
 
 // Exposed for the devtools console (e.g. `ictrl.viewer.frame(ictrl.viewer.exe.robot)`).
-window.ictrl = { viewer, library, player, training };
+window.ictrl = { viewer, library, player, training, store };
 
 // --- server status ------------------------------------------------------------------------------------------
 
@@ -72,15 +73,13 @@ async function robotDetail(name) {
 async function pickRobot(name) {
   const select = $('#robot-select');
   select.value = name;
-  localStorage.setItem('ictrl.robot', name);
   const loading = $('#viewer-loading');
   loading.hidden = false;
   loading.textContent = `loading ${robots.find((r) => r.name === name)?.display_name ?? name}…`;
   try {
     const detail = await robotDetail(name);
     player.setRobot(detail);
-    training.setCurrentRobot(name);
-    player.setCheckpoints(training.checkpoints);
+    store.setRobot(name);
     const { missing } = await viewer.setRobot(detail);
     if (missing?.length) toast(`${detail.display_name}: ${missing.length} mesh file(s) failed to load`, 'error');
     select.title = `${detail.display_name}: ${detail.dof} DoF, ${fmt(detail.mass_kg, 1, ' kg')}, ${fmt(detail.height_m, 2, ' m')}, scale ${detail.scale}`;
@@ -135,7 +134,6 @@ $('#opt-frame').addEventListener('click', () => viewer.reframe());
 library.addEventListener('select', (e) => { player.setMotion(e.detail); training.onLibraryChange(); });
 library.addEventListener('results', () => training.onLibraryChange());
 library.addEventListener('categories', () => training.setCategories(library.categories()));
-training.addEventListener('checkpoints', (e) => player.setCheckpoints(e.detail));
 training.addEventListener('play', async (e) => {
   const c = e.detail;
   showTab('play');
@@ -159,7 +157,7 @@ async function boot() {
   select.replaceChildren(...robots.map((r) => el('option', { value: r.name }, `${r.display_name} (${r.dof} DoF)`)));
   select.disabled = false;
   training.setRobots(robots);
-  const saved = localStorage.getItem('ictrl.robot');
+  const saved = store.robot;
   const first = robots.find((r) => r.name === saved)?.name ?? robots[0]?.name;
   await Promise.all([
     training.refreshCheckpoints(),

@@ -5,6 +5,7 @@
 
 import { rolloutsApi } from './api.js';
 import { LiveChart } from './charts.js';
+import { store } from './store.js';
 import { $, el, fmt, fmtBytes, fmtCount, fmtMetric, fmtPercent, throttle, toast } from './ui.js';
 
 const GROUPS = ['legs', 'torso', 'arms'];
@@ -38,6 +39,7 @@ export class Player extends EventTarget {
     this.errorChart = new LiveChart($('#error-chart'), { height: 110, xLabel: 't (s)', liveLegend: false });
 
     this.#wireControls();
+    store.addEventListener('checkpoints', (e) => this.setCheckpoints(e.detail));
     viewer.addHook(() => this.#applyLatest());
     setInterval(() => this.#updateHud(), 250);
   }
@@ -49,6 +51,7 @@ export class Player extends EventTarget {
     this.robot = detail;
     this.#syncDeltaSliders();
     this.#buildPoseSliders();
+    this.setCheckpoints(store.checkpoints);
     this.#updateStartButton();
   }
 

@@ -3,6 +3,7 @@
 // the checkpoints with their evaluation reports.
 
 import { checkpointsApi, jobsApi } from './api.js';
+import { store } from './store.js';
 import { LiveChart } from './charts.js';
 import { $, $$, el, fmtCount, fmtMetric, fmtPercent, toast } from './ui.js';
 
@@ -32,7 +33,6 @@ export class Training extends EventTarget {
     super();
     this.library = library;
     this.robots = [];
-    this.checkpoints = [];
     this.jobs = [];
     this.job = null; // {id, kind, state, progress, ws, lines: [flat metrics], aps, error, checkpoint}
     this.charts = {
@@ -43,8 +43,12 @@ export class Training extends EventTarget {
       losses: new LiveChart($('#chart-losses')),
     };
     this.#wireForm();
+    store.addEventListener('robot', (e) => this.setCurrentRobot(e.detail));
     setInterval(() => this.#poll(), 2000);
   }
+
+  /** The checkpoint list (the store's). */
+  get checkpoints() { return store.checkpoints; }
 
   setRobots(robots, current) {
     this.robots = robots;
@@ -403,11 +407,13 @@ export class Training extends EventTarget {
   // --- checkpoints -----------------------------------------------------------------------------------------
 
   async refreshCheckpoints() {
+    let list;
     try {
-      this.checkpoints = await checkpointsApi.list();
+      list = await checkpointsApi.list();
     } catch {
       return;
     }
+    store.setCheckpoints(list);
     this.#updateCheckpointPicker();
     const tbody = $('#ckpt-table tbody');
     tbody.replaceChildren(...this.checkpoints.map((c) => el('tr', { dataset: { checkpoint: c.id } },
@@ -420,7 +426,6 @@ export class Training extends EventTarget {
         el('button', { type: 'button', class: 'small-button', onclick: () => this.dispatchEvent(new CustomEvent('play', { detail: c })) }, 'play'),
         el('button', { type: 'button', class: 'small-button danger', onclick: () => this.deleteCheckpoint(c.id) }, 'delete')))));
     if (!this.checkpoints.length) tbody.append(el('tr', {}, el('td', { colspan: 3, class: 'muted' }, 'no checkpoints yet')));
-    this.dispatchEvent(new CustomEvent('checkpoints', { detail: this.checkpoints }));
   }
 
   async showReport(id) {
