@@ -70,7 +70,8 @@ describe('web/ is self-contained', () => {
   });
 
   test('the page loads nothing from another host', () => {
-    const sources = ['index.html', 'style.css', ...fs.readdirSync(path.join(WEB, 'src')).map((f) => `src/${f}`)];
+    const sources = ['index.html', 'style.css', ...fs.readdirSync(path.join(WEB, 'src'), { recursive: true })
+      .map((f) => `src/${f}`).filter((f) => fs.statSync(path.join(WEB, f)).isFile())];
     for (const file of sources) {
       const text = read(file).replace(/xmlns="http:\/\/www\.w3\.org\/2000\/svg"/g, '');
       const external = text.match(/(?:src|href)\s*=\s*["']?(?:https?:)?\/\/|url\(\s*["']?(?:https?:)?\/\/|from\s+["']https?:|fetch\(\s*["']https?:|@import\s+["']?https?:/);

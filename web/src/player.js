@@ -1,16 +1,17 @@
 // Rollout player: starts a rollout (POST /api/rollouts), plays its WebSocket stream into the viewer with
 // latest-frame-wins (a message only replaces `latest`; the animation frame applies whatever is newest), and sends
 // the live controls: play / pause / seek / speed / restart, δ per group and noise. Also the live errors, the
-// final metrics, the .rrd download and the joint sliders of the idle robot.
+// final metrics, the .rrd download and the joint sliders of the idle robot. Parts: player/residual.js (the
+// residual bars), player/pose-sliders.js (the idle robot's joint sliders), player/groups.js (joint groups).
 
 import { rolloutsApi } from './api.js';
 import { LiveChart } from './charts.js';
 import { store } from './store.js';
 import { $, el, fmt, fmtBytes, fmtCount, fmtMetric, fmtPercent, throttle, toast } from './ui.js';
 
-const GROUPS = ['legs', 'torso', 'arms'];
-const GROUP_COLORS = { legs: '#2f7fd8', torso: '#29a36a', arms: '#e4572e' };
-const DEG = Math.PI / 180;
+import { DEG, GROUPS } from './player/groups.js';
+import { buildPoseSliders } from './player/pose-sliders.js';
+import { drawResidualBars } from './player/residual.js';
 
 export class Player extends EventTarget {
   constructor(viewer) {
@@ -416,40 +417,7 @@ export class Player extends EventTarget {
 
   /** Bars of q_des − q_ref per joint, as a fraction of the joint's group bound δ (the bounded residual). */
   #drawResidual(msg) {
-    const res = msg.q_des_minus_q_ref;
-    const canvas = this.ui.bars;
-    if (!Array.isArray(res) || !this.robot) return;
-    const dpr = window.devicePixelRatio || 1;
-    const w = Math.round(canvas.clientWidth * dpr);
-    const h = Math.round(canvas.clientHeight * dpr);
-    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
-    const g = canvas.getContext('2d');
-    g.clearRect(0, 0, w, h);
-    const d = msg.delta && !Array.isArray(msg.delta) ? msg.delta : this.delta();
-    const mid = h / 2;
-    const amp = h / 2 - 4 * dpr;
-    g.strokeStyle = '#9aa5b1';
-    g.setLineDash([3 * dpr, 3 * dpr]);
-    g.beginPath();
-    g.moveTo(0, mid - amp); g.lineTo(w, mid - amp); g.moveTo(0, mid + amp); g.lineTo(w, mid + amp);
-    g.stroke();
-    g.setLineDash([]);
-    const n = res.length;
-    const bw = w / Math.max(1, n);
-    const joints = this.robot.joints;
-    for (let i = 0; i < n; i++) {
-      const group = joints[i]?.group ?? 'legs';
-      const deg = Array.isArray(msg.delta) ? msg.delta[i] / DEG : d[`${group}_deg`];
-      // unbounded (null): drawn against 90° so the bars stay comparable
-      const bound = (deg === null || deg === undefined || !Number.isFinite(deg) ? 90 : deg) * DEG;
-      const frac = bound > 0 ? Math.max(-1.05, Math.min(1.05, res[i] / bound)) : 0;
-      g.fillStyle = GROUP_COLORS[group] ?? '#666';
-      const y = frac >= 0 ? mid - frac * amp : mid;
-      g.fillRect(i * bw + bw * 0.15, y, bw * 0.7, Math.max(1, Math.abs(frac) * amp));
-    }
-    g.fillStyle = '#5b6775';
-    g.font = `${10 * dpr}px system-ui`;
-    g.fillText('q_des − q_ref / δ per joint (±1 = bound)', 4 * dpr, 11 * dpr);
+    if (this.robot) drawResidualBars(this.ui.bars, msg, this.robot.joints, this.delta());
   }
 
   #pushErrors(msg) {
@@ -508,28 +476,8 @@ export class Player extends EventTarget {
   // --- joint sliders of the idle robot -----------------------------------------------------------------------
 
   #buildPoseSliders() {
-    const box = this.ui.poseBox;
-    const d = this.robot;
-    if (!d) return;
-    const q = [...(d.default_q_rad ?? d.joints.map(() => 0))];
-    const rows = d.joints.map((j, i) => {
-      const lo = Number.isFinite(j.lower_rad) ? j.lower_rad : -Math.PI;
-      const hi = Number.isFinite(j.upper_rad) ? j.upper_rad : Math.PI;
-      const input = el('input', {
-        type: 'range', min: lo, max: hi, step: 0.01, value: q[i] ?? 0, 'aria-label': j.name, dataset: { joint: j.name },
-      });
-      const out = el('output', {}, `${((q[i] ?? 0) / DEG).toFixed(0)}°`);
-      input.addEventListener('input', () => {
-        q[i] = Number(input.value);
-        out.textContent = `${(q[i] / DEG).toFixed(0)}°`;
-        this.viewer.setIdleQ(q);
-      });
-      return el('div', { class: 'pose-row' },
-        el('span', { class: 'pose-name mono', title: `${j.name} (${j.group})`, style: `border-color:${GROUP_COLORS[j.group] ?? '#999'}` }, j.name),
-        input, out);
-    });
-    box.replaceChildren(...rows);
-    this.viewer.setIdleQ(q);
+    if (this.robot) buildPoseSliders(this.ui.poseBox, this.robot, (q) => this.viewer.setIdleQ(q));
     this.#syncButtons();
   }
+
 }
