@@ -130,6 +130,8 @@ describe('browser client', () => {
     await page.waitForSelector('#motion-detail:not([hidden])');
     assert.match(await page.textContent('#motion-detail'), new RegExp(motion.id));
     assert.ok((await page.textContent('#motion-detail')).includes(text), 'the detail shows the description');
+    // A shipped clip has no delete button, and no stray "false" where it would be.
+    assert.ok(!/\bfalse\b/.test(await page.textContent('#motion-detail')), 'no "false" in the motion detail');
     await page.waitForFunction(() => /^human preview:/.test(document.querySelector('#preview-status')?.textContent ?? ''),
       null, { timeout: 30_000 });
     await settle(page, 400);

@@ -178,7 +178,8 @@ export class Library extends EventTarget {
       el('div', { class: 'small muted' }, `${fmtDuration(m.duration_s)} · ${m.frames} frames at ${m.fps} fps`),
       el('ul', { class: 'texts' }, ...(m.texts ?? []).map((t) => el('li', {}, t))),
       el('div', { class: 'tags' }, ...(m.tags ?? []).map((t) => el('span', { class: 'tag' }, t))),
-      m.user ? el('button', { type: 'button', class: 'small', id: 'motion-delete', onclick: () => this.remove(m) }, 'Delete this motion') : false,
+      // '' rather than false when there is no button: replaceChildren, unlike el(), would print "false".
+      m.user ? el('button', { type: 'button', class: 'small', id: 'motion-delete', onclick: () => this.remove(m) }, 'Delete this motion') : '',
       el('div', { class: 'small muted', id: 'preview-status' }, 'loading the human preview…'));
     this.dispatchEvent(new CustomEvent('select', { detail: m }));
     try {
