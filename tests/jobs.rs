@@ -6,7 +6,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{Server, next_json, rrd_entity_paths, temp_dir, wait_for};
+use common::{Server, next_json, rrd_entity_paths, schema, temp_dir, wait_for};
 use serde_json::{Value, json};
 use tungstenite::Message;
 
@@ -46,9 +46,14 @@ fn train_watch_play_record_evaluate() {
     let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/jobs/{job}/events"))).expect("connect");
     let first = next_json(&mut ws);
     assert_eq!(first["type"], "state", "the first event is a snapshot: {first}");
+    // Every message of both streams matches its schema in the OpenAPI document.
+    let (_, doc) = s.get("/api/openapi.json");
+    let (job_event, stream_message) = (schema::component(&doc, "JobEvent"), schema::component(&doc, "StreamMessage"));
+    schema::assert_matches(&doc, job_event, &first, "a job event");
     let mut steps = Vec::new();
     let end = loop {
         let m = next_json(&mut ws);
+        schema::assert_matches(&doc, job_event, &m, "a job event");
         match m["type"].as_str() {
             Some("metrics") => {
                 assert!(m["metrics"]["charts/SPS"].as_f64().is_some_and(|v| v > 0.0), "{m}");
@@ -99,6 +104,7 @@ fn train_watch_play_record_evaluate() {
     let mut moved = false;
     let end = loop {
         let m = next_json(&mut ws);
+        schema::assert_matches(&doc, stream_message, &m, "a rollout stream message");
         match m["type"].as_str() {
             Some("frame") if m["delta"]["legs_deg"] == 1.5 => {
                 let residual: Vec<f64> =

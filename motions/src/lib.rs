@@ -34,7 +34,7 @@ pub use human::{
     SignedAxis,
 };
 pub use import::{ImportError, ImportOptions, ImportReport, ImportSettings};
-pub use library::{LibraryError, MANIFEST_FILE_NAME, MotionChoice, MotionLibrary, SearchHit, SelectError};
+pub use library::{LibraryError, MANIFEST_FILE_NAME, MotionChoice, MotionFilter, MotionLibrary, SearchHit, SelectError};
 pub use manifest::{MotionEntry, MotionStats};
 pub use retarget::{
     KinematicRetargeter, ReferenceMotion, RetargetError, RetargetReport, Retargeter, load_or_retarget,

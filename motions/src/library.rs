@@ -101,6 +101,17 @@ pub enum MotionChoice {
     Ids(Vec<String>),
 }
 
+/// What a listing of the library asks for ([`MotionLibrary::find`]); every field optional.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MotionFilter<'a> {
+    /// Free text, matched as [`MotionLibrary::search`] does.
+    pub search: Option<&'a str>,
+    pub category: Option<&'a str>,
+    pub tag: Option<&'a str>,
+    /// Only the user's own clips (`true`) or only shipped ones (`false`).
+    pub user: Option<bool>,
+}
+
 /// Why a [`MotionChoice`] names no clips.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum SelectError {
@@ -238,6 +249,27 @@ impl MotionLibrary {
             return Err(SelectError::Empty);
         }
         Ok(ids)
+    }
+
+    /// The clips a listing asks for: those matching `filter.search` ([`search`](Self::search) order, else id
+    /// order) that are in `filter.category` and carry `filter.tag` (both ASCII case-insensitive) and are, or
+    /// are not, the user's own (`filter.user`). An unknown category is an error; an unknown tag lists nothing.
+    pub fn find(&self, filter: &MotionFilter<'_>) -> Result<Vec<&MotionEntry>, SelectError> {
+        if let Some(c) = filter.category
+            && !self.categories().iter().any(|k| k.eq_ignore_ascii_case(c))
+        {
+            return Err(SelectError::UnknownCategory { category: c.to_string(), known: self.categories().join(", ") });
+        }
+        let entries: Vec<&MotionEntry> = match filter.search {
+            Some(q) => self.search(q).into_iter().map(|h| h.entry).collect(),
+            None => self.entries.iter().collect(),
+        };
+        Ok(entries
+            .into_iter()
+            .filter(|e| filter.category.is_none_or(|c| e.category.eq_ignore_ascii_case(c)))
+            .filter(|e| filter.tag.is_none_or(|t| e.tags.iter().any(|x| x.eq_ignore_ascii_case(t))))
+            .filter(|e| filter.user.is_none_or(|u| e.user == u))
+            .collect())
     }
 
     /// Clips whose category is `category` (ASCII case-insensitive), sorted by id.

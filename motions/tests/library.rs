@@ -2,7 +2,7 @@
 
 mod common;
 
-use ictrl_motions::{LibraryError, MotionLibrary};
+use ictrl_motions::{LibraryError, MotionFilter, MotionLibrary, SelectError};
 use std::path::PathBuf;
 
 #[test]
@@ -54,6 +54,36 @@ fn category_and_tag_filters() {
         ]
     );
     assert!(library.with_tag("slow").is_empty(), "tags match whole");
+}
+
+/// A listing's filters combine: search order is kept, category and tag narrow it, an unknown category is an
+/// error that names the known ones.
+#[test]
+fn find_combines_search_category_tag_and_ownership() {
+    let library = common::library();
+    let ids = |f: MotionFilter<'_>| -> Vec<String> {
+        library.find(&f).expect("a valid filter").iter().map(|e| e.id.clone()).collect()
+    };
+    assert_eq!(ids(MotionFilter::default()).len(), 39);
+    let searched: Vec<String> = library.search("slow walk").iter().map(|h| h.entry.id.clone()).collect();
+    let walks_only: Vec<String> =
+        searched.iter().filter(|id| library.get(id).is_some_and(|e| e.category == "walk")).cloned().collect();
+    assert_eq!(ids(MotionFilter { search: Some("slow walk"), category: Some("Walk"), ..Default::default() }), walks_only);
+    for category in library.categories() {
+        let expected: Vec<String> =
+            library.with_tag("slow_pace").iter().filter(|e| e.category == category).map(|e| e.id.clone()).collect();
+        assert_eq!(ids(MotionFilter { category: Some(category), tag: Some("SLOW_PACE"), ..Default::default() }), expected);
+    }
+    assert!(ids(MotionFilter { tag: Some("no_such_tag"), ..Default::default() }).is_empty());
+    assert!(ids(MotionFilter { user: Some(true), ..Default::default() }).is_empty(), "no user clips here");
+    assert_eq!(ids(MotionFilter { user: Some(false), ..Default::default() }).len(), 39);
+    match library.find(&MotionFilter { category: Some("swim"), ..Default::default() }) {
+        Err(SelectError::UnknownCategory { category, known }) => {
+            assert_eq!(category, "swim");
+            assert!(known.contains("walk") && known.contains("dance"), "{known}");
+        }
+        other => panic!("an unknown category is an error, got {other:?}"),
+    }
 }
 
 #[test]

@@ -9,6 +9,7 @@ pub mod policies;
 pub mod recording;
 pub mod references;
 pub mod rollouts;
+pub mod views;
 
 /// The message of a caught panic (the text given to `panic!`, or empty).
 pub(crate) fn panic_text(panic: &Box<dyn std::any::Any + Send>) -> String {

@@ -14,10 +14,11 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 use ictrl_motions::HumanMotion;
 use ictrl_robots::Robot;
-use ictrl_sim::env::{Delta, EnvConfig, ImitationEnv, Policy, RolloutReport, TerrainKind, Track, delta_for};
+use ictrl_sim::env::{
+    Delta, EnvConfig, ImitationEnv, Policy, RewardTerms, RolloutReport, StepErrors, TerrainKind, Track, delta_for,
+};
 use ictrl_sim::physics::RobotTemplate;
 use serde::{Deserialize, Serialize};
-use serde_json::json;
 use tokio::sync::broadcast;
 
 use crate::recording::{Recorder, Sink};
@@ -28,7 +29,7 @@ pub fn unix_ms() -> f64 {
 }
 
 /// What a client asks for when it creates a rollout.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RolloutSpec {
     pub robot: String,
@@ -38,14 +39,18 @@ pub struct RolloutSpec {
     /// names the policy chosen.
     #[serde(default = "default_policy")]
     pub policy: String,
-    /// The residual bound; absent: the policy's own (the paper's for `zero`).
+    /// The residual bound `{legs_deg, torso_deg, arms_deg}` (null: unbounded); absent: the policy's own (the
+    /// paper's for `zero`).
     #[serde(default)]
+    #[schema(value_type = Option<Object>)]
     pub delta: Option<Delta>,
     #[serde(default)]
     pub noise_deg: f64,
     #[serde(default)]
     pub seed: u64,
+    /// `flat` or `rough`.
     #[serde(default)]
+    #[schema(value_type = String)]
     pub terrain: TerrainKind,
     /// Playback speed relative to real time; 0 runs as fast as possible. Default 1.
     #[serde(default = "one")]
@@ -64,22 +69,29 @@ fn one() -> f64 {
 }
 
 /// Control messages from viewers.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, utoipa::ToSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Control {
+    /// The residual bound in degrees per group; null or absent: unbounded.
     SetDelta {
         #[serde(default = "inf", deserialize_with = "de_delta")]
+        #[schema(value_type = Option<f64>)]
         legs_deg: f64,
         #[serde(default = "inf", deserialize_with = "de_delta")]
+        #[schema(value_type = Option<f64>)]
         torso_deg: f64,
         #[serde(default = "inf", deserialize_with = "de_delta")]
+        #[schema(value_type = Option<f64>)]
         arms_deg: f64,
     },
+    /// σ of the Gaussian noise on the reference, degrees.
     SetNoise { noise_deg: f64 },
     Pause,
     Resume,
+    /// Start the episode again at this frame.
     Seek { frame: usize },
     Restart,
+    /// Playback speed relative to real time (0: as fast as possible).
     Speed { speed: f64 },
 }
 
@@ -147,6 +159,64 @@ impl Pace {
     }
 }
 
+/// A message of a rollout's stream to its viewers (`GET /api/rollouts/{id}/ws`), with a `type` tag.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum StreamMessage<'a> {
+    /// One policy step: the reference and the executed robot, the residual, the reward and the errors.
+    Frame {
+        /// Time of the frame in the clip, seconds.
+        t: f64,
+        frame: usize,
+        frames: usize,
+        #[serde(rename = "ref")]
+        reference: PoseView<'a>,
+        exe: PoseView<'a>,
+        /// q_des − q_ref per joint (radians), within ±δ.
+        q_des_minus_q_ref: &'a [f64],
+        /// `{legs_deg, torso_deg, arms_deg}`, null for unbounded.
+        #[schema(value_type = Object)]
+        delta: Delta,
+        noise_deg: f64,
+        reward: f64,
+        /// `ictrl_sim::env::RewardTerms`: each term's value.
+        #[schema(value_type = Object)]
+        reward_terms: &'a RewardTerms,
+        /// `ictrl_sim::env::StepErrors`: `style_dist_m`, `root_pos_dist_m`, `root_rot_dist_deg`.
+        #[schema(value_type = Object)]
+        errors: &'a StepErrors,
+        /// The server's clock when it sent the frame, ms since 1970.
+        wall_ms: f64,
+    },
+    /// The episode ended (`ictrl_sim::env::RolloutReport`); the socket stays open for `restart` and `seek`.
+    End {
+        #[schema(value_type = Object)]
+        metrics: &'a RolloutReport,
+    },
+    /// A control message could not be applied, or the session failed; the stream goes on.
+    Error { detail: String },
+}
+
+/// A robot's pose in a frame: root position (m), root orientation `[w, x, y, z]`, joint angles (rad) in the
+/// order of the robot's `joints`.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct PoseView<'a> {
+    pub root_pos: [f64; 3],
+    pub root_quat_wxyz: [f64; 4],
+    pub q: &'a [f64],
+}
+
+impl StreamMessage<'_> {
+    /// The message's JSON text.
+    pub fn to_text(&self) -> String {
+        serde_json::to_string(self).unwrap_or_else(|e| format!("{{\"type\":\"error\",\"detail\":\"{e}\"}}"))
+    }
+
+    fn send(&self, tx: &broadcast::Sender<Arc<str>>) {
+        let _ = tx.send(self.to_text().into());
+    }
+}
+
 /// Internal messages to the session thread.
 pub enum Command {
     Start,
@@ -155,12 +225,14 @@ pub enum Command {
 }
 
 /// What the API reports about a session.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, utoipa::ToSchema)]
 pub struct RolloutStatus {
     /// `waiting` (for a viewer), `running`, `paused`, `done` or `failed`.
     pub state: String,
     pub frame: usize,
     pub frames: usize,
+    /// `ictrl_sim::env::RolloutReport` of the finished episode: living, success and tracking errors.
+    #[schema(value_type = Option<Object>)]
     pub metrics: Option<RolloutReport>,
     pub error: Option<String>,
     pub recording: bool,
@@ -237,7 +309,7 @@ impl Session {
                 st.state = "failed".into();
                 st.error = Some(error.clone());
             }
-            let _ = s.frames_tx.send(json!({"type": "error", "detail": error}).to_string().into());
+            StreamMessage::Error { detail: error }.send(&s.frames_tx);
         })?;
         Ok(session)
     }
@@ -330,7 +402,7 @@ impl Session {
                             Ok(()) if retime => pace.restart(),
                             Ok(()) => {}
                             Err(e) => {
-                                let _ = self.frames_tx.send(json!({"type": "error", "detail": e}).to_string().into());
+                                StreamMessage::Error { detail: e }.send(&self.frames_tx);
                             }
                         }
                     }
@@ -365,22 +437,29 @@ impl Session {
             let quat = |r: &nalgebra::UnitQuaternion<f64>| [r.w, r.i, r.j, r.k];
             let pos = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
             let delta = env.config().delta;
-            let msg = json!({
-                "type": "frame",
-                "t": frame as f64 * track.dt_s,
-                "frame": frame,
-                "frames": track.len(),
-                "ref": {"root_pos": pos(&f.root_pose_world.translation.vector), "root_quat_wxyz": quat(&f.root_pose_world.rotation), "q": f.q_rad},
-                "exe": {"root_pos": pos(&exe_root.translation.vector), "root_quat_wxyz": quat(&exe_root.rotation), "q": q},
-                "q_des_minus_q_ref": out.info.residual_rad,
-                "delta": delta,
-                "noise_deg": env.config().eval_noise_deg,
-                "reward": out.reward,
-                "reward_terms": out.terms,
-                "errors": out.info.errors,
-                "wall_ms": unix_ms(),
-            });
-            let _ = self.frames_tx.send(msg.to_string().into());
+            StreamMessage::Frame {
+                t: frame as f64 * track.dt_s,
+                frame,
+                frames: track.len(),
+                reference: PoseView {
+                    root_pos: pos(&f.root_pose_world.translation.vector),
+                    root_quat_wxyz: quat(&f.root_pose_world.rotation),
+                    q: &f.q_rad,
+                },
+                exe: PoseView {
+                    root_pos: pos(&exe_root.translation.vector),
+                    root_quat_wxyz: quat(&exe_root.rotation),
+                    q: &q,
+                },
+                q_des_minus_q_ref: &out.info.residual_rad,
+                delta,
+                noise_deg: env.config().eval_noise_deg,
+                reward: out.reward,
+                reward_terms: &out.terms,
+                errors: &out.info.errors,
+                wall_ms: unix_ms(),
+            }
+            .send(&self.frames_tx);
             for rec in recorder.iter().chain(live.iter()) {
                 let executed = world.link_poses();
                 rec.rollout_step(&robot, &track, frame, &executed, inputs.human.as_ref(), &out.terms, &out.info.errors)?;
@@ -399,7 +478,7 @@ impl Session {
                     s.metrics = Some(report.clone());
                     s.recording = false;
                 });
-                let _ = self.frames_tx.send(json!({"type": "end", "metrics": report}).to_string().into());
+                StreamMessage::End { metrics: &report }.send(&self.frames_tx);
                 continue;
             }
             pace.stepped(speed);

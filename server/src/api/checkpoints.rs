@@ -15,11 +15,11 @@ use ictrl_learn::policy::resolve_policy_dir;
 use ictrl_learn::{EvalReport, PolicyConfig, TrainConfig};
 use ictrl_robots::Robot;
 use ictrl_sim::env::{Policy, ZeroPolicy};
-use serde_json::{Value, json};
 
 use super::error::{AppError, ApiResult, check_id};
 use super::state::AppState;
 use crate::jobs::{EVALS_DIR, checkpoint_dir};
+use crate::views::{CheckpointDetail, CheckpointSummary, ErrorBody, EvalEntry, EvalSummary, TrainingProgress};
 
 /// The evaluation report shipped with a checkpoint (beside `policy/`).
 pub const SHIPPED_EVAL_FILE: &str = "eval.json";
@@ -88,42 +88,42 @@ fn eval_reports(dir: &Path) -> Vec<(String, EvalReport)> {
 }
 
 /// The σ = 0 (or first) level's means of a report, flat, for listings.
-fn eval_summary(file: &str, r: &EvalReport) -> Value {
-    let Some(level) = r.levels.iter().find(|l| l.noise_deg == 0.0).or(r.levels.first()) else { return Value::Null };
-    let mut v = json!(level.mean);
-    v["noise_deg"] = json!(level.noise_deg);
-    v["motions"] = json!(level.motions.len());
-    v["file"] = json!(file);
-    v
+fn eval_summary(file: &str, r: &EvalReport) -> Option<EvalSummary> {
+    let level = r.levels.iter().find(|l| l.noise_deg == 0.0).or(r.levels.first())?;
+    Some(EvalSummary {
+        mean: level.mean.clone(),
+        noise_deg: level.noise_deg,
+        motions: level.motions.len(),
+        file: file.to_string(),
+    })
 }
 
 /// A listing entry for checkpoint folder `dir`, or `None` when it holds no policy yet.
-fn entry(state: &AppState, id: &str, dir: &Path) -> Option<(Value, PolicyConfig)> {
+fn entry(state: &AppState, id: &str, dir: &Path) -> Option<(CheckpointSummary, PolicyConfig)> {
     let policy_dir = resolve_policy_dir(dir).ok()?;
     let policy: PolicyConfig = read(&policy_dir.join(CONFIG_FILE))?;
     let evals = eval_reports(dir);
-    let training = state.inner.jobs.writer_of(dir).map(|j| j.id.clone());
-    let v = json!({
-        "id": id,
-        "robot": policy.robot,
-        "motions": policy.motions,
-        "iteration": policy.iteration,
-        "env_steps": policy.global_step,
-        "delta": policy.delta,
-        "created": modified(&policy_dir.join(CONFIG_FILE)),
-        "run": dir.join(LATEST_FILE).is_file(),
-        "shipped": dir.join(README_FILE).is_file(),
-        "library": id == library_id(&policy.robot),
-        "observation": policy.observation,
-        "training_job": training,
-        "eval": evals.first().map(|(f, r)| eval_summary(f, r)),
-    });
-    Some((v, policy))
+    let summary = CheckpointSummary {
+        id: id.to_string(),
+        robot: policy.robot.clone(),
+        motions: policy.motions.clone(),
+        iteration: policy.iteration,
+        env_steps: policy.global_step,
+        delta: policy.delta,
+        created: modified(&policy_dir.join(CONFIG_FILE)),
+        run: dir.join(LATEST_FILE).is_file(),
+        shipped: dir.join(README_FILE).is_file(),
+        library: id == library_id(&policy.robot),
+        observation: policy.observation,
+        training_job: state.inner.jobs.writer_of(dir).map(|j| j.id.clone()),
+        eval: evals.first().and_then(|(f, r)| eval_summary(f, r)),
+    };
+    Some((summary, policy))
 }
 
 /// Every checkpoint with a policy, sorted by id.
-#[utoipa::path(get, path = "/api/checkpoints", responses((status = 200, description = "checkpoint summaries")))]
-pub async fn checkpoints_list(State(state): State<AppState>) -> ApiResult<Json<Vec<Value>>> {
+#[utoipa::path(get, path = "/api/checkpoints", responses((status = 200, body = Vec<CheckpointSummary>)))]
+pub async fn checkpoints_list(State(state): State<AppState>) -> ApiResult<Json<Vec<CheckpointSummary>>> {
     let st = state.clone();
     let out = tokio::task::spawn_blocking(move || {
         let root = &st.inner.config.checkpoints_dir;
@@ -139,7 +139,7 @@ pub async fn checkpoints_list(State(state): State<AppState>) -> ApiResult<Json<V
                 }
             }
         }
-        out.sort_by_key(|v| v["id"].as_str().map(str::to_string));
+        out.sort_by(|a: &CheckpointSummary, b| a.id.cmp(&b.id));
         out
     })
     .await
@@ -149,27 +149,32 @@ pub async fn checkpoints_list(State(state): State<AppState>) -> ApiResult<Json<V
 
 /// One checkpoint: the listing entry plus its policy config, training config, evaluation reports, the
 /// last training metrics line and its README.
-#[utoipa::path(get, path = "/api/checkpoints/{id}", params(("id" = String, Path)), responses((status = 200), (status = 404)))]
-pub async fn checkpoints_get(State(state): State<AppState>, UrlPath(id): UrlPath<String>) -> ApiResult<Json<Value>> {
+#[utoipa::path(get, path = "/api/checkpoints/{id}", params(("id" = String, Path)),
+    responses((status = 200, body = CheckpointDetail), (status = 404, body = ErrorBody)))]
+pub async fn checkpoints_get(State(state): State<AppState>, UrlPath(id): UrlPath<String>) -> ApiResult<Json<CheckpointDetail>> {
     let dir = checkpoint_dir(&state, &id)?;
     let st = state.clone();
-    let out = tokio::task::spawn_blocking(move || -> ApiResult<Value> {
-        let (mut v, policy) =
+    let out = tokio::task::spawn_blocking(move || -> ApiResult<CheckpointDetail> {
+        let (summary, policy) =
             entry(&st, &id, &dir).ok_or_else(|| AppError::not_found(format!("checkpoint '{id}' holds no policy yet")))?;
         let config_path = resolve_policy_dir(&dir)
             .ok()
             .and_then(|p| p.parent().map(|c| c.join(CONFIG_FILE)))
             .filter(|p| p.is_file())
             .unwrap_or_else(|| dir.join(CONFIG_FILE));
-        v["policy"] = json!(policy);
-        v["config"] = json!(read::<TrainConfig>(&config_path));
-        v["evals"] = Value::Array(
-            eval_reports(&dir).into_iter().map(|(f, r)| json!({"file": f, "summary": eval_summary(&f, &r), "report": r})).collect(),
-        );
-        let lines = ictrl_learn::read_metrics(&dir).unwrap_or_default();
-        v["training"] = json!({"metrics_lines": lines.len(), "last": lines.last()});
-        v["readme"] = json!(std::fs::read_to_string(dir.join(README_FILE)).ok());
-        Ok(v)
+        let evals = eval_reports(&dir)
+            .into_iter()
+            .map(|(file, report)| EvalEntry { summary: eval_summary(&file, &report), file, report })
+            .collect();
+        let mut lines = ictrl_learn::read_metrics(&dir).unwrap_or_default();
+        Ok(CheckpointDetail {
+            summary,
+            policy,
+            config: read::<TrainConfig>(&config_path),
+            evals,
+            training: TrainingProgress { metrics_lines: lines.len(), last: lines.pop() },
+            readme: std::fs::read_to_string(dir.join(README_FILE)).ok(),
+        })
     })
     .await
     .map_err(|e| AppError::Internal(e.into()))??;
@@ -179,7 +184,8 @@ pub async fn checkpoints_get(State(state): State<AppState>, UrlPath(id): UrlPath
 /// Deletes a checkpoint folder: refused while a job trains into it, and for shipped checkpoints (those with
 /// a README.md; delete those by hand).
 #[utoipa::path(delete, path = "/api/checkpoints/{id}", params(("id" = String, Path)),
-    responses((status = 204), (status = 404), (status = 409, description = "a job is training into it, or it is shipped")))]
+    responses((status = 204), (status = 400, body = ErrorBody), (status = 404, body = ErrorBody),
+        (status = 409, description = "a job is training into it, or it is shipped", body = ErrorBody)))]
 pub async fn checkpoints_delete(State(state): State<AppState>, UrlPath(id): UrlPath<String>) -> ApiResult<StatusCode> {
     let dir = checkpoint_dir(&state, &id)?;
     if let Some(job) = state.inner.jobs.writer_of(&dir) {

@@ -8,7 +8,7 @@ use axum::response::{IntoResponse, Response};
 use ictrl_learn::LearnError;
 
 use crate::jobs::JobError;
-use serde_json::json;
+use crate::views::ErrorBody;
 
 #[derive(Debug)]
 pub enum AppError {
@@ -74,7 +74,7 @@ impl IntoResponse for AppError {
                 (StatusCode::INTERNAL_SERVER_ERROR, "internal", "internal server error".to_string())
             }
         };
-        (status, Json(json!({ "error": kind, "detail": detail }))).into_response()
+        (status, Json(ErrorBody { error: kind.to_string(), detail })).into_response()
     }
 }
 

@@ -42,7 +42,9 @@ pub use crate::jobs::MAX_ACTIVE_JOBS;
         rollouts::rollouts_ws, rollouts::rollouts_recording,
         checkpoints::checkpoints_list, checkpoints::checkpoints_get, checkpoints::checkpoints_delete,
         jobs::jobs_create, jobs::jobs_list, jobs::jobs_get, jobs::jobs_metrics, jobs::jobs_cancel, jobs::jobs_events,
-    )
+    ),
+    // The WebSocket messages, which no HTTP response names.
+    components(schemas(crate::rollouts::StreamMessage, crate::rollouts::Control, crate::jobs::events::JobEvent))
 )]
 pub struct ApiDoc;
 

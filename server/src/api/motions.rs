@@ -7,18 +7,21 @@ use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{DefaultBodyLimit, Path, State};
 use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::Router;
 use ictrl_motions::import::ImportOptions;
 use ictrl_motions::user::{self, MAX_BVH_BYTES, NewMotion, UserMotionError};
-use ictrl_motions::{MotionLibrary, SignedAxis};
+use ictrl_motions::{MotionFilter, MotionLibrary, SignedAxis};
 use serde::Deserialize;
-use serde_json::{Value, json};
 
 use super::error::{AppError, ApiResult, check_id};
 use super::json::ApiQuery;
 use super::state::AppState;
-use crate::commands::motions::{motion_summary, select};
+use crate::views::{
+    AddedMotion, ErrorBody, HumanPreview, MotionAdded, MotionDetail, MotionRemoved, MotionSummary, ReferenceReport,
+    ReferenceView,
+};
 
 pub fn router() -> Router<AppState> {
     Router::new()
@@ -43,31 +46,31 @@ pub struct MotionQuery {
 
 /// Clips, optionally searched by text and filtered by category and tag.
 #[utoipa::path(get, path = "/api/motions", params(("search" = Option<String>, Query), ("category" = Option<String>, Query),
-    ("tag" = Option<String>, Query)), responses((status = 200, description = "clip summaries"), (status = 400)))]
-pub async fn motions_list(State(state): State<AppState>, ApiQuery(q): ApiQuery<MotionQuery>) -> ApiResult<Json<Vec<Value>>> {
+    ("tag" = Option<String>, Query), ("user" = Option<bool>, Query)),
+    responses((status = 200, body = Vec<MotionSummary>), (status = 400, body = ErrorBody)))]
+pub async fn motions_list(
+    State(state): State<AppState>,
+    ApiQuery(q): ApiQuery<MotionQuery>,
+) -> ApiResult<Json<Vec<MotionSummary>>> {
     let lib = state.library();
-    let entries = select(&lib, q.search.as_deref(), q.category.as_deref()).map_err(|e| AppError::bad(e.to_string()))?;
-    Ok(Json(
-        entries
-            .into_iter()
-            .filter(|e| q.tag.as_deref().is_none_or(|t| e.tags.iter().any(|x| x.eq_ignore_ascii_case(t))))
-            .filter(|e| q.user.is_none_or(|u| e.user == u))
-            .map(motion_summary)
-            .collect(),
-    ))
+    let filter = MotionFilter {
+        search: q.search.as_deref(),
+        category: q.category.as_deref(),
+        tag: q.tag.as_deref(),
+        user: q.user,
+    };
+    let entries = lib.find(&filter).map_err(|e| AppError::bad(e.to_string()))?;
+    Ok(Json(entries.into_iter().map(MotionSummary::from).collect()))
 }
 
 /// One clip's manifest entry.
-#[utoipa::path(get, path = "/api/motions/{id}", params(("id" = String, Path)), responses((status = 200), (status = 404)))]
-pub async fn motions_get(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<Value>> {
+#[utoipa::path(get, path = "/api/motions/{id}", params(("id" = String, Path)),
+    responses((status = 200, body = MotionDetail), (status = 404, body = ErrorBody)))]
+pub async fn motions_get(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<MotionDetail>> {
     check_id("motion", &id)?;
     let library = state.library();
     let e = library.get(&id).ok_or_else(|| AppError::not_found(format!("unknown motion '{id}'")))?;
-    let mut v = motion_summary(e);
-    v["cmu_description"] = json!(e.cmu_description);
-    v["stats"] = json!(e.stats);
-    v["import"] = json!(e.import);
-    Ok(Json(v))
+    Ok(Json(MotionDetail::from(e)))
 }
 
 #[derive(Debug, Deserialize)]
@@ -77,12 +80,12 @@ pub struct HumanQuery {
 
 /// The human skeleton of a clip for previews (robot world frame, metres).
 #[utoipa::path(get, path = "/api/motions/{id}/human", params(("id" = String, Path), ("fps" = Option<f64>, Query)),
-    responses((status = 200), (status = 400), (status = 404)))]
+    responses((status = 200, body = HumanPreview), (status = 400, body = ErrorBody), (status = 404, body = ErrorBody)))]
 pub async fn motions_human(
     State(state): State<AppState>,
     Path(id): Path<String>,
     ApiQuery(q): ApiQuery<HumanQuery>,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Json<HumanPreview>> {
     check_id("motion", &id)?;
     let fps = q.fps.unwrap_or(30.0);
     if !(fps.is_finite() && (1.0..=120.0).contains(&fps)) {
@@ -105,12 +108,12 @@ pub async fn motions_human(
         .iter()
         .map(|f| f.positions.iter().map(|p| [round(p.x), round(p.y), round(p.z)]).collect())
         .collect();
-    Ok(Json(json!({
-        "fps": human.fps(),
-        "joints": human.joint_names(),
-        "parents": human.parents(),
-        "frames": frames,
-    })))
+    Ok(Json(HumanPreview {
+        fps: human.fps(),
+        joints: human.joint_names().to_vec(),
+        parents: human.parents().to_vec(),
+        frames,
+    }))
 }
 
 /// The reference of `motion` on `robot`, retargeted on first use (off the runtime). A clip the robot cannot
@@ -130,24 +133,24 @@ async fn loaded_reference(state: &AppState, robot_name: &str, motion: &str) -> A
 
 /// The retargeted reference of a clip on a robot, with its quality report (retargets on first use).
 #[utoipa::path(get, path = "/api/references/{robot}/{motion}", params(("robot" = String, Path), ("motion" = String, Path)),
-    responses((status = 200, description = "{reference, report}"), (status = 404), (status = 422)))]
+    responses((status = 200, body = ReferenceView), (status = 404, body = ErrorBody), (status = 422, body = ErrorBody)))]
 pub async fn references_get(
     State(state): State<AppState>,
     Path((robot, motion)): Path<(String, String)>,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Response> {
     let loaded = loaded_reference(&state, &robot, &motion).await?;
-    Ok(Json(json!({ "reference": loaded.reference, "report": loaded.report })))
+    Ok(Json(ReferenceView { reference: &loaded.reference, report: &loaded.report }).into_response())
 }
 
 /// The quality report of a clip's reference on a robot, without the reference (retargets on first use).
 #[utoipa::path(get, path = "/api/references/{robot}/{motion}/report", params(("robot" = String, Path), ("motion" = String, Path)),
-    responses((status = 200, description = "{robot, motion, report}"), (status = 404), (status = 422)))]
+    responses((status = 200, body = ReferenceReport), (status = 404, body = ErrorBody), (status = 422, body = ErrorBody)))]
 pub async fn references_report(
     State(state): State<AppState>,
     Path((robot, motion)): Path<(String, String)>,
-) -> ApiResult<Json<Value>> {
+) -> ApiResult<Response> {
     let loaded = loaded_reference(&state, &robot, &motion).await?;
-    Ok(Json(json!({ "robot": robot, "motion": motion, "report": loaded.report })))
+    Ok(Json(ReferenceReport { robot, motion, report: &loaded.report }).into_response())
 }
 
 #[derive(Debug, Deserialize)]
@@ -185,12 +188,13 @@ fn user_error(e: UserMotionError) -> AppError {
     description = "the BVH file"), params(("file_name" = Option<String>, Query), ("text" = Option<String>, Query),
     ("category" = Option<String>, Query), ("unit_m" = Option<f64>, Query), ("up" = Option<String>, Query),
     ("skip_first_frame" = Option<bool>, Query)),
-    responses((status = 201, description = "{motion, import}"), (status = 400), (status = 413), (status = 422)))]
+    responses((status = 201, body = MotionAdded), (status = 400, body = ErrorBody), (status = 413, body = ErrorBody),
+        (status = 422, body = ErrorBody)))]
 pub async fn motions_add(
     State(state): State<AppState>,
     ApiQuery(q): ApiQuery<AddQuery>,
     body: Result<Bytes, BytesRejection>,
-) -> ApiResult<(StatusCode, Json<Value>)> {
+) -> ApiResult<(StatusCode, Json<MotionAdded>)> {
     let body = body.map_err(|e| match e.status() {
         StatusCode::PAYLOAD_TOO_LARGE => {
             AppError::TooLarge(format!("a BVH file may have at most {MAX_BVH_BYTES} bytes"))
@@ -224,15 +228,14 @@ pub async fn motions_add(
     .await
     .map_err(|e| AppError::Internal(e.into()))??;
     tracing::info!("added user motion {}", added.entry.id);
-    let mut motion = motion_summary(&added.entry);
-    motion["stats"] = json!(added.entry.stats);
-    Ok((StatusCode::CREATED, Json(json!({ "motion": motion, "import": added.import }))))
+    let motion = AddedMotion { summary: MotionSummary::from(&added.entry), stats: added.entry.stats.clone() };
+    Ok((StatusCode::CREATED, Json(MotionAdded { motion, import: added.import })))
 }
 
 /// Removes one of the user's clips; shipped clips are 403.
 #[utoipa::path(delete, path = "/api/motions/{id}", params(("id" = String, Path)),
-    responses((status = 200), (status = 403), (status = 404)))]
-pub async fn motions_delete(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<Value>> {
+    responses((status = 200, body = MotionRemoved), (status = 403, body = ErrorBody), (status = 404, body = ErrorBody)))]
+pub async fn motions_delete(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<MotionRemoved>> {
     check_id("motion", &id)?;
     let st = state.clone();
     let removed = tokio::task::spawn_blocking(move || -> ApiResult<_> {
@@ -246,5 +249,5 @@ pub async fn motions_delete(State(state): State<AppState>, Path(id): Path<String
     .await
     .map_err(|e| AppError::Internal(e.into()))??;
     tracing::info!("removed user motion {}", removed.id);
-    Ok(Json(json!({ "removed": removed.id })))
+    Ok(Json(MotionRemoved { removed: removed.id }))
 }

@@ -8,11 +8,10 @@ use axum::http::header;
 use axum::response::IntoResponse;
 use axum::routing::get;
 use axum::Router;
-use serde_json::{Value, json};
 
 use super::error::{AppError, ApiResult};
 use super::state::AppState;
-use crate::commands::robots::robot_summary;
+use crate::views::{ErrorBody, RobotDetail, RobotSummary};
 
 pub fn router() -> Router<AppState> {
     Router::new()
@@ -22,42 +21,24 @@ pub fn router() -> Router<AppState> {
 }
 
 /// All robots.
-#[utoipa::path(get, path = "/api/robots", responses((status = 200, description = "robot summaries")))]
-pub async fn robots_list(State(state): State<AppState>) -> Json<Vec<Value>> {
+#[utoipa::path(get, path = "/api/robots", responses((status = 200, body = Vec<RobotSummary>)))]
+pub async fn robots_list(State(state): State<AppState>) -> Json<Vec<RobotSummary>> {
     // Display order (BRUCE first), not alphabetical.
-    Json(ictrl_robots::robot_names().iter().filter_map(|n| state.inner.robots.get(*n)).map(|r| robot_summary(&r.robot)).collect())
+    let names = ictrl_robots::robot_names();
+    Json(names.iter().filter_map(|n| state.inner.robots.get(*n)).map(|r| RobotSummary::from(r.robot.as_ref())).collect())
 }
 
 /// One robot with its joints, gains and URDF URL.
 #[utoipa::path(get, path = "/api/robots/{name}", params(("name" = String, Path, description = "robot name")),
-    responses((status = 200, description = "robot detail"), (status = 404, description = "unknown robot")))]
-pub async fn robots_get(State(state): State<AppState>, UrlPath(name): UrlPath<String>) -> ApiResult<Json<Value>> {
-    let entry = state.robot(&name)?;
-    let robot = &entry.robot;
-    let mut v = robot_summary(robot);
-    let joints: Vec<Value> = robot
-        .model
-        .joints
-        .iter()
-        .zip(&robot.gains)
-        .map(|(j, g)| {
-            json!({"name": j.name, "group": j.group.as_str(), "lower_rad": j.lower_rad, "upper_rad": j.upper_rad,
-                   "effort_nm": j.effort_nm, "kp": g.kp, "kd": g.kd})
-        })
-        .collect();
-    let urdf_file = Path::new(&robot.config.urdf).file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
-    v["joints"] = json!(joints);
-    v["links"] = json!(robot.model.links.iter().map(|l| l.name.as_str()).collect::<Vec<_>>());
-    v["default_q_rad"] = json!(robot.default_q_rad);
-    v["urdf_url"] = json!(format!("/api/robots/{name}/files/{urdf_file}"));
-    v["torso_link"] = json!(robot.config.torso_link);
-    v["feet"] = json!([robot.config.left_foot, robot.config.right_foot]);
-    Ok(Json(v))
+    responses((status = 200, body = RobotDetail), (status = 404, description = "unknown robot", body = ErrorBody)))]
+pub async fn robots_get(State(state): State<AppState>, UrlPath(name): UrlPath<String>) -> ApiResult<Json<RobotDetail>> {
+    Ok(Json(RobotDetail::from(state.robot(&name)?.robot.as_ref())))
 }
 
 /// A file of the robot's folder (URDF or mesh), read-only; no path may leave the folder.
 #[utoipa::path(get, path = "/api/robots/{name}/files/{path}", params(("name" = String, Path), ("path" = String, Path)),
-    responses((status = 200, description = "file bytes"), (status = 400, description = "bad path"), (status = 404)))]
+    responses((status = 200, description = "file bytes", content_type = "application/octet-stream"),
+        (status = 400, description = "bad path", body = ErrorBody), (status = 404, body = ErrorBody)))]
 pub async fn robots_file(
     State(state): State<AppState>,
     UrlPath((name, path)): UrlPath<(String, String)>,

@@ -10,13 +10,13 @@ use axum::http::{StatusCode, header};
 use axum::response::IntoResponse;
 use axum::routing::{get, post};
 use futures_util::{SinkExt, StreamExt};
-use serde_json::{Value, json};
 use tokio::sync::broadcast::error::RecvError;
 
 use super::error::{AppError, ApiResult, check_id};
 use super::json::ApiJson;
 use super::state::AppState;
-use crate::rollouts::{Command, Control, RolloutSpec, Session, SessionInputs};
+use crate::rollouts::{Command, Control, RolloutSpec, Session, SessionInputs, StreamMessage};
+use crate::views::{Created, ErrorBody, RolloutView};
 
 pub fn router() -> Router<AppState> {
     Router::new()
@@ -27,7 +27,9 @@ pub fn router() -> Router<AppState> {
 }
 
 /// Starts a rollout session (it begins playing when the first viewer connects).
-#[utoipa::path(post, path = "/api/rollouts", responses((status = 201, description = "{id}"), (status = 400), (status = 404)))]
+#[utoipa::path(post, path = "/api/rollouts", request_body = RolloutSpec, responses((status = 201, body = Created),
+    (status = 400, body = ErrorBody), (status = 404, body = ErrorBody), (status = 409, body = ErrorBody),
+    (status = 429, body = ErrorBody)))]
 pub async fn rollouts_create(State(state): State<AppState>, ApiJson(mut spec): ApiJson<RolloutSpec>) -> ApiResult<impl IntoResponse> {
     let entry = state.robot(&spec.robot)?;
     if spec.policy == crate::api::checkpoints::DEFAULT_POLICY {
@@ -79,7 +81,7 @@ pub async fn rollouts_create(State(state): State<AppState>, ApiJson(mut spec): A
         return Err(too_many_rollouts());
     }
     sessions.insert(id.clone(), session);
-    Ok((StatusCode::CREATED, Json(json!({ "id": id }))))
+    Ok((StatusCode::CREATED, Json(Created { id })))
 }
 
 fn too_many_rollouts() -> AppError {
@@ -96,29 +98,32 @@ fn check_rollout_room(state: &AppState) -> ApiResult<()> {
 }
 
 /// All rollout sessions.
-#[utoipa::path(get, path = "/api/rollouts", responses((status = 200)))]
-pub async fn rollouts_list(State(state): State<AppState>) -> ApiResult<Json<Vec<Value>>> {
+#[utoipa::path(get, path = "/api/rollouts", responses((status = 200, body = Vec<RolloutView>)))]
+pub async fn rollouts_list(State(state): State<AppState>) -> ApiResult<Json<Vec<RolloutView>>> {
     let sessions = state.inner.sessions.lock().map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?;
-    let mut out: Vec<Value> = sessions.values().map(|s| describe(s)).collect();
-    out.sort_by_key(|v| v["id"].as_str().map(str::to_string));
+    let mut out: Vec<RolloutView> = sessions.values().map(|s| describe(s)).collect::<ApiResult<_>>()?;
+    out.sort_by(|a, b| a.id.cmp(&b.id));
     Ok(Json(out))
 }
 
-fn describe(s: &Session) -> Value {
-    let spec = s.spec.lock().map(|x| json!(*x)).unwrap_or(Value::Null);
-    let status = s.status.lock().map(|x| json!(*x)).unwrap_or(Value::Null);
-    json!({"id": s.id, "spec": spec, "status": status})
+fn describe(s: &Session) -> ApiResult<RolloutView> {
+    let poisoned = || AppError::Internal(anyhow::anyhow!("rollout {} poisoned", s.id));
+    let spec = s.spec.lock().map_err(|_| poisoned())?.clone();
+    let status = s.status.lock().map_err(|_| poisoned())?.clone();
+    Ok(RolloutView { id: s.id.clone(), spec, status })
 }
 
 /// A rollout's spec, state and (when finished) its metrics.
-#[utoipa::path(get, path = "/api/rollouts/{id}", params(("id" = String, Path)), responses((status = 200), (status = 404)))]
-pub async fn rollouts_get(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<Value>> {
+#[utoipa::path(get, path = "/api/rollouts/{id}", params(("id" = String, Path)),
+    responses((status = 200, body = RolloutView), (status = 404, body = ErrorBody)))]
+pub async fn rollouts_get(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<RolloutView>> {
     let session = state.session(&id)?;
-    Ok(Json(describe(&session)))
+    Ok(Json(describe(&session)?))
 }
 
 /// Stops and forgets a rollout.
-#[utoipa::path(delete, path = "/api/rollouts/{id}", params(("id" = String, Path)), responses((status = 204), (status = 404)))]
+#[utoipa::path(delete, path = "/api/rollouts/{id}", params(("id" = String, Path)),
+    responses((status = 204), (status = 404, body = ErrorBody)))]
 pub async fn rollouts_delete(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<StatusCode> {
     let session = state.session(&id)?;
     session.send(Command::Stop);
@@ -127,7 +132,9 @@ pub async fn rollouts_delete(State(state): State<AppState>, Path(id): Path<Strin
 }
 
 /// The live stream of a rollout (see docs/API.md for the messages).
-#[utoipa::path(get, path = "/api/rollouts/{id}/ws", params(("id" = String, Path)), responses((status = 101), (status = 404)))]
+#[utoipa::path(get, path = "/api/rollouts/{id}/ws", params(("id" = String, Path)),
+    responses((status = 101, description = "the stream: `StreamMessage`s to the client, `Control`s from it"),
+        (status = 404, body = ErrorBody), (status = 429, body = ErrorBody)))]
 pub async fn rollouts_ws(State(state): State<AppState>, Path(id): Path<String>, ws: WebSocketUpgrade) -> ApiResult<impl IntoResponse> {
     let session = state.session(&id)?;
     let viewers = session.frames_tx.receiver_count();
@@ -175,7 +182,7 @@ async fn watch(socket: WebSocket, session: Arc<Session>) {
             match serde_json::from_str::<Control>(&text) {
                 Ok(c) => control_session.send(Command::Control(c)),
                 Err(e) => {
-                    let reply = json!({"type": "error", "detail": format!("bad control message: {e}")}).to_string();
+                    let reply = StreamMessage::Error { detail: format!("bad control message: {e}") }.to_text();
                     if reply_tx.send(reply).await.is_err() {
                         break;
                     }
@@ -191,7 +198,8 @@ async fn watch(socket: WebSocket, session: Arc<Session>) {
 
 /// The rerun recording of a rollout created with `record: true`, once it has finished.
 #[utoipa::path(get, path = "/api/rollouts/{id}/recording.rrd", params(("id" = String, Path)),
-    responses((status = 200, description = "the .rrd file"), (status = 404), (status = 409, description = "still recording")))]
+    responses((status = 200, description = "the .rrd file", content_type = "application/octet-stream"),
+        (status = 404, body = ErrorBody), (status = 409, description = "still recording, or failed", body = ErrorBody)))]
 pub async fn rollouts_recording(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<impl IntoResponse> {
     let session = state.session(&id)?;
     let path = session.recording_path.lock().map_err(|_| AppError::Internal(anyhow::anyhow!("poisoned")))?.clone();

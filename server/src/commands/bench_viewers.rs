@@ -310,8 +310,8 @@ async fn measure(state: AppState, args: &ViewersArgs, policy: &str, seconds: f64
         let lines = j.metrics_lines();
         let during: Vec<f64> = lines
             .iter()
-            .filter(|l| l["iteration"].as_u64().is_some_and(|i| i > iteration_before))
-            .filter_map(|l| l["perf/iteration_SPS"].as_f64())
+            .filter(|l| l.iteration > iteration_before)
+            .filter_map(|l| l.metrics.get("perf/iteration_SPS").copied())
             .collect();
         (!during.is_empty()).then(|| during.iter().sum::<f64>() / during.len() as f64)
     });

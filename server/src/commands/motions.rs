@@ -6,40 +6,13 @@ use std::sync::Arc;
 use anyhow::{Context, Result, bail};
 use ictrl_motions::import::ImportOptions;
 use ictrl_motions::user::{self, MAX_BVH_BYTES, NewMotion};
-use ictrl_motions::{MotionEntry, MotionLibrary, SignedAxis};
+use ictrl_motions::{MotionEntry, MotionFilter, MotionLibrary, SignedAxis};
 use ictrl_robots::{DataDir, Robot, robot_names};
-use serde_json::{Value, json};
+use serde_json::json;
 
 use crate::cli::{MotionsAction, MotionsArgs};
 use crate::references::ReferenceStore;
-
-/// The JSON summary of one clip (also served by the API).
-pub fn motion_summary(e: &MotionEntry) -> Value {
-    json!({
-        "id": e.id,
-        "category": e.category,
-        "tags": e.tags,
-        "duration_s": e.duration_s,
-        "frames": e.frames,
-        "fps": e.fps,
-        "texts": e.texts,
-        "user": e.user,
-    })
-}
-
-/// Clips matching an optional text query and category, ranked by matched words when searching.
-pub fn select<'a>(lib: &'a MotionLibrary, search: Option<&str>, category: Option<&str>) -> Result<Vec<&'a MotionEntry>> {
-    if let Some(c) = category {
-        if !lib.categories().iter().any(|k| k.eq_ignore_ascii_case(c)) {
-            bail!("unknown category '{c}'; known: {}", lib.categories().join(", "));
-        }
-    }
-    let entries: Vec<&MotionEntry> = match search {
-        Some(q) => lib.search(q).into_iter().map(|h| h.entry).collect(),
-        None => lib.list().iter().collect(),
-    };
-    Ok(entries.into_iter().filter(|e| category.is_none_or(|c| e.category.eq_ignore_ascii_case(c))).collect())
-}
+use crate::views::MotionSummary;
 
 pub fn run(data: &DataDir, args: &MotionsArgs) -> Result<()> {
     match &args.action {
@@ -72,9 +45,14 @@ pub fn run(data: &DataDir, args: &MotionsArgs) -> Result<()> {
 fn list(data: &DataDir, args: &MotionsArgs) -> Result<()> {
     let lib = MotionLibrary::from_data(data)?;
     let entries: Vec<&MotionEntry> =
-        select(&lib, args.search.as_deref(), args.category.as_deref())?.into_iter().filter(|e| !args.user || e.user).collect();
+        lib.find(&MotionFilter {
+            search: args.search.as_deref(),
+            category: args.category.as_deref(),
+            user: args.user.then_some(true),
+            ..Default::default()
+        })?;
     if args.json {
-        return super::print_json(&entries.iter().map(|e| motion_summary(e)).collect::<Vec<_>>());
+        return super::print_json(&entries.iter().map(|e| MotionSummary::from(*e)).collect::<Vec<_>>());
     }
     for e in entries {
         let text = e.texts.first().map(String::as_str).unwrap_or("");

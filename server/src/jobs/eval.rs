@@ -8,9 +8,9 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use ictrl_learn::{CheckpointPolicy, EvalReport};
 use ictrl_sim::env::ZeroPolicy;
-use serde_json::json;
 
 use super::spec::{EvalSpec, checkpoint_dir, eval_options};
+use super::events::JobEvent;
 use super::{Job, JobHost, JobState, lock, tracks};
 
 pub(super) fn run_eval(job: &Job, host: &impl JobHost, e: &EvalSpec, motions: &[String]) -> Result<JobState> {
@@ -22,7 +22,7 @@ pub(super) fn run_eval(job: &Job, host: &impl JobHost, e: &EvalSpec, motions: &[
         scope.spawn(|| {
             while !done.load(Ordering::SeqCst) {
                 std::thread::sleep(Duration::from_millis(500));
-                job.emit(json!({"type": "progress", "state": JobState::Running, "progress": control.progress()}));
+                job.emit(&JobEvent::Progress { state: JobState::Running, progress: control.progress() });
             }
         });
         let result = (|| -> Result<JobState> {

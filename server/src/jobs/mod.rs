@@ -9,15 +9,15 @@
 //! - Cancel raises the job's flag: training stops within a policy step and writes its checkpoint; an
 //!   evaluation stops before its next episode. On shutdown every job is cancelled and waited for.
 //!
-//! Events (a broadcast of JSON text, `GET /api/jobs/{id}/events`): `{"type":"metrics", ...}` after each
-//! training iteration, `{"type":"progress", ...}` while evaluating, `{"type":"state", ...}` on state
-//! changes and `{"type":"end", state, error, checkpoint}` last.
+//! Events ([`events::JobEvent`], broadcast as JSON text to `GET /api/jobs/{id}/events`): `metrics` after each
+//! training iteration, `progress` while evaluating, `state` on state changes and `end` last.
 //!
 //! The module is the server's job domain: [`spec`] (what a job is asked to do, checked), [`train`] and
 //! [`eval`] (what its thread runs) and the registry here. It knows the server only through [`JobHost`] and
 //! answers with [`JobError`], which the API turns into HTTP statuses.
 
 pub mod eval;
+pub mod events;
 pub mod spec;
 pub mod train;
 
@@ -29,14 +29,15 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use ictrl_learn::{EvalControl, EvalReport, LearnError, MotionPriority};
+use ictrl_learn::{EvalControl, EvalReport, LearnError, MetricsLine, MotionPriority};
 use ictrl_motions::MotionLibrary;
 use ictrl_robots::Robot;
 use ictrl_sim::env::Track;
 use ictrl_sim::physics::RobotTemplate;
 use serde::Serialize;
-use serde_json::{Value, json};
 use tokio::sync::broadcast;
+
+use events::JobEvent;
 
 pub use eval::EVALS_DIR;
 pub use spec::{EvalSpec, JobSpec, MotionsSpec, TrainSpec, checkpoint_dir};
@@ -95,7 +96,7 @@ pub fn check_id(kind: &str, id: &str) -> JobResult<()> {
 }
 
 /// Where a job stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum JobState {
     Queued,
@@ -113,9 +114,10 @@ impl JobState {
 
 
 /// What `GET /api/jobs/{id}` reports.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct JobStatus {
     pub id: String,
+    /// `train` or `eval`.
     pub kind: &'static str,
     pub state: JobState,
     /// Fraction of the budget (training) or of the episodes (evaluation) done, 0..1.
@@ -123,6 +125,8 @@ pub struct JobStatus {
     pub created: String,
     pub started: Option<String>,
     pub finished: Option<String>,
+    /// The request that started the job, with its defaults filled in.
+    #[schema(value_type = Object)]
     pub spec: JobSpec,
     /// The motions the job works on.
     pub motions: Vec<String>,
@@ -133,10 +137,27 @@ pub struct JobStatus {
     /// The latest iteration's metrics (CleanRL names).
     pub metrics: Option<BTreeMap<String, f64>>,
     /// The scheduler's state `[{motion, frames, N, P, S}]` after the latest iteration.
+    #[schema(value_type = Vec<Object>)]
     pub aps: Vec<MotionPriority>,
-    /// Evaluation: the report once done.
+    /// Evaluation: the report once done (`ictrl_learn::EvalReport`).
+    #[schema(value_type = Option<Object>)]
     pub report: Option<EvalReport>,
     pub error: Option<String>,
+}
+
+/// A job as listed.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct JobSummary {
+    pub id: String,
+    /// `train` or `eval`.
+    pub kind: String,
+    pub state: JobState,
+    /// 0..1.
+    pub progress: f64,
+    pub created: String,
+    pub checkpoint: Option<String>,
+    pub robot: Option<String>,
+    pub motions: Vec<String>,
 }
 
 /// One job.
@@ -144,7 +165,7 @@ pub struct Job {
     pub id: String,
     status: Mutex<JobStatus>,
     /// Every metrics line so far (training).
-    lines: Mutex<Vec<Value>>,
+    lines: Mutex<Vec<MetricsLine>>,
     cancel: Arc<AtomicBool>,
     eval_control: Arc<EvalControl>,
     pub events: broadcast::Sender<Arc<str>>,
@@ -170,14 +191,22 @@ impl Job {
         s
     }
 
-    /// The list entry: id, kind, state, progress, created, checkpoint.
-    pub fn summary(&self) -> Value {
+    /// The list entry: id, kind, state, progress, created, checkpoint, robot, motions.
+    pub fn summary(&self) -> JobSummary {
         let s = self.status();
-        json!({"id": s.id, "kind": s.kind, "state": s.state, "progress": s.progress, "created": s.created,
-               "checkpoint": s.checkpoint, "robot": robot_of(&s.spec), "motions": s.motions})
+        JobSummary {
+            robot: robot_of(&s.spec),
+            id: s.id,
+            kind: s.kind.to_string(),
+            state: s.state,
+            progress: s.progress,
+            created: s.created,
+            checkpoint: s.checkpoint,
+            motions: s.motions,
+        }
     }
 
-    pub fn metrics_lines(&self) -> Vec<Value> {
+    pub fn metrics_lines(&self) -> Vec<MetricsLine> {
         lock(&self.lines).clone()
     }
 
@@ -187,8 +216,8 @@ impl Job {
         self.eval_control.cancel.store(true, Ordering::SeqCst);
     }
 
-    fn emit(&self, msg: Value) {
-        let _ = self.events.send(msg.to_string().into());
+    fn emit(&self, event: &JobEvent) {
+        let _ = self.events.send(event.to_text().into());
     }
 
     fn set_state(&self, state: JobState) {
@@ -200,9 +229,9 @@ impl Job {
                 JobState::Queued => {}
                 _ => s.finished = Some(now()),
             }
-            json!({"type": "state", "state": state, "progress": s.progress})
+            JobEvent::state(&s)
         };
-        self.emit(msg);
+        self.emit(&msg);
     }
 
     fn finish(&self, result: Result<JobState>) {
@@ -222,10 +251,10 @@ impl Job {
             if state == JobState::Done {
                 s.progress = 1.0;
             }
-            json!({"type": "end", "state": state, "error": error, "checkpoint": s.checkpoint, "progress": s.progress})
+            JobEvent::end(&s)
         };
         tracing::info!("job {} ended: {:?}", self.id, state);
-        self.emit(msg);
+        self.emit(&msg);
     }
 
     /// True once the thread has ended.
@@ -415,6 +444,7 @@ mod tests {
     use std::sync::atomic::AtomicU64;
 
     use ictrl_robots::DataDir;
+    use serde_json::{Value, json};
 
     use super::*;
     use crate::references::ReferenceStore;

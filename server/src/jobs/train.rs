@@ -7,9 +7,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Result, anyhow};
 use ictrl_learn::{IterationLog, MetricsLine, StopReason};
-use serde_json::{Value, json};
 
 use super::spec::{TrainSpec, train_config};
+use super::events::JobEvent;
 use super::{Job, JobHost, JobState, lock, tracks};
 
 pub(super) fn run_train(job: &Job, host: &impl JobHost, t: &TrainSpec, motions: &[String], slot: &Mutex<()>) -> Result<JobState> {
@@ -41,7 +41,7 @@ pub(super) fn run_train(job: &Job, host: &impl JobHost, t: &TrainSpec, motions: 
         }
         let progress = progress.clamp(0.0, 1.0);
         // The same line the trainer appends to metrics.jsonl.
-        let line = serde_json::to_value(MetricsLine::from(log)).unwrap_or(Value::Null);
+        let line = MetricsLine::from(log);
         let checkpoint = log.checkpoint.as_ref().map(|_| run_id.clone());
         {
             let mut s = lock(&job.status);
@@ -55,10 +55,15 @@ pub(super) fn run_train(job: &Job, host: &impl JobHost, t: &TrainSpec, motions: 
             }
         }
         lock(&job.lines).push(line.clone());
-        job.emit(json!({
-            "type": "metrics", "state": JobState::Running, "progress": progress, "iteration": log.iteration,
-            "global_step": log.global_step, "metrics": line, "aps": log.aps, "checkpoint": checkpoint,
-        }));
+        job.emit(&JobEvent::Metrics {
+            state: JobState::Running,
+            progress,
+            iteration: log.iteration,
+            global_step: log.global_step,
+            metrics: line,
+            aps: log.aps.clone(),
+            checkpoint,
+        });
     })?;
     if summary.checkpoint.is_some() {
         lock(&job.status).checkpoint = Some(run_id);
