@@ -157,6 +157,58 @@ fn train_watch_play_record_evaluate() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The DeepMimic baseline through the API: trained as a job, listed as `deepmimic`, played as a rollout whose
+/// frames carry DeepMimic's reward terms and whose targets are the policy's own (not within δ of the
+/// reference), evaluated as a job in the same action mode.
+#[test]
+fn a_deepmimic_baseline_trains_plays_and_evaluates() {
+    let dir = temp_dir("deepmimic");
+    let s = Server::start(&["--checkpoints", dir.to_str().expect("utf-8")]);
+    let (code, created) = s.post("/api/jobs", &small_train("dm", json!({"steps": 256, "method": "deepmimic"})));
+    assert_eq!(code, 201, "{created}");
+    let job = wait_until_ended(&s, created["id"].as_str().expect("id"));
+    assert_eq!(job["state"], "done", "{job}");
+    assert!(job["metrics"]["reward/dm_pose"].as_f64().is_some_and(|v| v > 0.0), "DeepMimic's terms are logged: {job}");
+    assert_eq!(job["metrics"]["reward/joint"], 0.0, "I-CTRL's terms are unused: {job}");
+    let (_, list) = s.get("/api/checkpoints");
+    let entry = list.as_array().expect("list").iter().find(|c| c["id"] == "dm").cloned().expect("dm listed");
+    assert_eq!(entry["method"], "deepmimic", "{entry}");
+    let (_, detail) = s.get("/api/checkpoints/dm");
+    assert_eq!(detail["policy"]["action"], "targets", "{detail}");
+    assert_eq!(detail["config"]["aps"]["rsi_fraction"], 1.0, "reference state initialisation");
+
+    let (code, created) =
+        s.post("/api/rollouts", &json!({"robot": "bruce", "motion": "cmu_07_01", "policy": "dm", "speed": 0.0}));
+    assert_eq!(code, 201, "{created}");
+    let rollout = created["id"].as_str().expect("id").to_string();
+    let (mut ws, _) = tungstenite::connect(s.ws_url(&format!("/api/rollouts/{rollout}/ws"))).expect("connect");
+    let (_, doc) = s.get("/api/openapi.json");
+    let mut largest = 0.0f64;
+    loop {
+        let m = next_json(&mut ws);
+        schema::assert_matches(&doc, schema::component(&doc, "StreamMessage"), &m, "a rollout stream message");
+        match m["type"].as_str() {
+            Some("frame") => {
+                assert!(m["reward_terms"]["dm_pose"].as_f64().is_some_and(|v| v > 0.0), "{m}");
+                for r in m["q_des_minus_q_ref"].as_array().expect("residual") {
+                    largest = largest.max(r.as_f64().expect("f64").abs());
+                }
+            }
+            Some("end") => break,
+            _ => {}
+        }
+    }
+    assert!(largest > 30f64.to_radians(), "the targets are the policy's, beyond any δ: {largest} rad");
+
+    let (code, created) =
+        s.post("/api/jobs", &json!({"kind": "eval", "checkpoint": "dm", "motions": ["cmu_07_01"], "episodes": 1}));
+    assert_eq!(code, 201, "{created}");
+    let eval = wait_until_ended(&s, created["id"].as_str().expect("id"));
+    assert_eq!(eval["state"], "done", "{eval}");
+    assert_eq!(eval["report"]["options"]["env"]["action"], "targets", "evaluated in its action mode: {eval}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn cancel_delete_and_conflicts() {
     let dir = temp_dir("cancel");

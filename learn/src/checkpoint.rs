@@ -27,7 +27,7 @@ use burn::module::Module;
 use burn::prelude::*;
 use burn::store::ModuleRecord;
 use ictrl_robots::SolverSettings;
-use ictrl_sim::env::{Delta, ObsVersion};
+use ictrl_sim::env::{ActionMode, Delta, ObsVersion, RewardConfig};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -105,6 +105,14 @@ pub struct PolicyConfig {
     /// The observation layout the actor reads; policies written before it was recorded read `v1`.
     #[serde(default = "ObsVersion::legacy")]
     pub observation: ObsVersion,
+    /// How its actions become PD targets: the residual (I-CTRL; absent in the file) or the targets themselves
+    /// (DeepMimic).
+    #[serde(default, skip_serializing_if = "ActionMode::is_residual")]
+    pub action: ActionMode,
+    /// The reward it was trained with, when not I-CTRL's default (a DeepMimic policy's): its rollouts and
+    /// evaluations report that reward.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rewards: Option<RewardConfig>,
 }
 
 /// Writes a complete checkpoint of iteration `state.iteration` into `run_dir` and makes it the latest.
@@ -142,6 +150,8 @@ pub fn save(
         global_step: state.global_step,
         solver: config.env.solver,
         observation: config.env.observation,
+        action: config.env.action,
+        rewards: (config.env.rewards != RewardConfig::default()).then_some(config.env.rewards),
     };
     write_json(&policy_dir.join(CONFIG_FILE), &policy)?;
     save_record(agent.actor.into_record(), &policy_dir.join(ACTOR_FILE))?;

@@ -24,7 +24,7 @@
 use std::path::PathBuf;
 
 use burn::prelude::*;
-use ictrl_sim::env::{Delta, EnvConfig, Randomization, TerrainKind};
+use ictrl_sim::env::{ActionMode, Delta, EnvConfig, Randomization, RewardConfig, TerrainKind};
 use serde::{Deserialize, Serialize};
 
 use crate::aps::ApsConfig;
@@ -376,6 +376,9 @@ impl TrainConfig {
 #[serde(deny_unknown_fields)]
 pub struct TrainOptions {
     pub robot: String,
+    /// What is trained (default I-CTRL); see [`Method`].
+    #[serde(default)]
+    pub method: Method,
     /// Wall-clock budget of this call (minutes).
     #[serde(default)]
     pub minutes: Option<f64>,
@@ -426,6 +429,37 @@ pub struct TrainOptions {
     pub end_on_root_deviation: bool,
 }
 
+/// The training method: I-CTRL or one of the paper's baselines, in the same networks, PPO and physics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The bounded residual on the reference with the paper's tracking reward.
+    #[default]
+    Ictrl,
+    /// DeepMimic (Peng et al. 2018): the policy outputs the PD targets themselves
+    /// ([`ActionMode::Targets`]), DeepMimic's imitation reward ([`RewardConfig::deepmimic`]), reference state
+    /// initialisation (every episode starts at a random frame unless `rsi` says otherwise) and early
+    /// termination on a fall. δ does not apply.
+    Deepmimic,
+}
+
+impl Method {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Ictrl => "ictrl",
+            Method::Deepmimic => "deepmimic",
+        }
+    }
+
+    /// The method whose policies act in `action` mode.
+    pub fn of(action: ActionMode) -> Self {
+        match action {
+            ActionMode::Residual => Method::Ictrl,
+            ActionMode::Targets => Method::Deepmimic,
+        }
+    }
+}
+
 fn yes() -> bool {
     true
 }
@@ -446,6 +480,7 @@ impl TrainOptions {
     pub fn new(robot: &str, budget: Budget) -> Self {
         Self {
             robot: robot.to_string(),
+            method: Method::Ictrl,
             minutes: budget.minutes,
             steps: budget.steps,
             delta: Delta::default(),
@@ -468,8 +503,8 @@ impl TrainOptions {
     /// The configuration of a run with these options on `motions`, checked; `data_dir` is recorded in it.
     ///
     /// The resume rule lives here and only here. `saved` is the configuration of the run being resumed: it
-    /// keeps its robot, motions, networks, PPO recipe, observation, rewards and randomization (its policy
-    /// depends on them); a call may change its budget, checkpointing, random-start fraction, adaptive
+    /// keeps its robot, motions, method, networks, PPO recipe, observation, rewards and randomization (its
+    /// policy depends on them); a call may change its budget, checkpointing, random-start fraction, adaptive
     /// learning rate and reference noise, and the last three keep the saved values when not given.
     pub fn resolve(&self, motions: &[String], data_dir: Option<PathBuf>, saved: Option<&TrainConfig>) -> Result<TrainConfig> {
         let bound = |name: &str, v: Option<usize>, max: usize| match v {
@@ -502,7 +537,16 @@ impl TrainOptions {
             config.ppo.num_minibatches = n;
         }
         config.env.termination.end_on_root_deviation = self.end_on_root_deviation;
-        config.aps.rsi_fraction = self.rsi.or(saved.map(|c| c.aps.rsi_fraction)).unwrap_or(0.0);
+        let default_rsi = match self.method {
+            Method::Ictrl => 0.0,
+            Method::Deepmimic => {
+                config.env.action = ActionMode::Targets;
+                config.env.rewards = RewardConfig::deepmimic();
+                config.env.delta = Delta::UNBOUNDED;
+                1.0
+            }
+        };
+        config.aps.rsi_fraction = self.rsi.or(saved.map(|c| c.aps.rsi_fraction)).unwrap_or(default_rsi);
         config.ppo.desired_kl = self.desired_kl.or(saved.and_then(|c| c.ppo.desired_kl));
         config.env.ref_noise_max_deg = self.ref_noise_deg.or(saved.map(|c| c.env.ref_noise_max_deg)).unwrap_or(0.0);
         config.budget = Budget { minutes: self.minutes, steps: self.steps };
@@ -606,6 +650,12 @@ mod tests {
             let err = resolve(bad, None).expect_err(word);
             assert!(err.to_string().contains(word), "{err}");
         }
+        let deepmimic = resolve(TrainOptions { method: Method::Deepmimic, ..options() }, None).expect("deepmimic");
+        assert_eq!((deepmimic.env.action, deepmimic.aps.rsi_fraction), (ActionMode::Targets, 1.0));
+        assert_eq!(deepmimic.env.rewards, RewardConfig::deepmimic());
+        assert_eq!(Method::of(deepmimic.env.action), Method::Deepmimic);
+        let kept = resolve(options(), Some(&deepmimic)).expect("resumed without --method");
+        assert_eq!((Method::of(kept.env.action), kept.env.rewards), (Method::Deepmimic, RewardConfig::deepmimic()));
         let read: TrainOptions = serde_json::from_str(r#"{"robot": "g1", "minutes": 5, "rsi": 0.5}"#).expect("json");
         assert_eq!((read.robot.as_str(), read.minutes, read.rsi, read.dr, read.seed), ("g1", Some(5.0), Some(0.5), true, 1));
         let err = serde_json::from_str::<TrainOptions>(r#"{"robot": "g1", "rsi_fraction": 0.5}"#).expect_err("unknown");

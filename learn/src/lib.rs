@@ -50,7 +50,7 @@ pub mod trainer;
 pub use aps::{Aps, ApsConfig, ApsState, ClipEnd, MotionPriority};
 pub use bench::{BENCH_BATCH, PolicyBench, TrainBench, bench_policy, bench_policy_with, bench_train};
 pub use checkpoint::{CheckpointInfo, LoadedCheckpoint, PolicyConfig, TrainState};
-pub use config::{Budget, NetworkConfig, PpoConfig, TrainConfig, TrainOptions};
+pub use config::{Budget, Method, NetworkConfig, PpoConfig, TrainConfig, TrainOptions};
 pub use error::{LearnError, Result};
 pub use eval::{
     EvalControl, EvalOptions, EvalReport, MotionEval, NoiseLevelEval, evaluate, evaluate_checkpoint, evaluate_policy,

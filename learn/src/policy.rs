@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use burn::module::Module;
 use burn::prelude::*;
 use ictrl_robots::SolverSettings;
-use ictrl_sim::env::{Delta, ObsLayout, ObsVersion, Policy};
+use ictrl_sim::env::{ActionMode, Delta, ObsLayout, ObsVersion, Policy, RewardConfig};
 
 use crate::checkpoint::{
     self, ACTOR_FILE, CHECKPOINT_FORMAT, CONFIG_FILE, LATEST_FILE, NORMALIZER_FILE, POLICY_DIR, PolicyConfig,
@@ -164,6 +164,14 @@ impl Policy for CheckpointPolicy {
 
     fn observation(&self) -> Option<ObsVersion> {
         Some(self.config.observation)
+    }
+
+    fn action(&self) -> Option<ActionMode> {
+        Some(self.config.action)
+    }
+
+    fn rewards(&self) -> Option<RewardConfig> {
+        self.config.rewards
     }
 }
 

@@ -30,7 +30,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use ictrl_robots::{DataDir, Robot};
-use ictrl_sim::env::{ObsLayout, RewardTerms, Track};
+use ictrl_sim::env::{ObsLayout, Track};
 use ictrl_sim::physics::RobotTemplate;
 use serde::{Deserialize, Serialize};
 
@@ -364,7 +364,7 @@ fn iteration_log(
     put("losses/explained_variance", u.explained_variance);
     put("losses/grad_norm", u.grad_norm);
     put("losses/epochs", u.epochs as f64);
-    for (name, v) in RewardTerms::names().zip(stats.reward_terms.values()) {
+    for (name, v) in stats.reward_terms.written() {
         put(&format!("reward/{name}"), v);
     }
     put("reward/total", stats.reward_mean);

@@ -20,15 +20,24 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use common::{robot, standing, tmpdir};
-use ictrl_learn::{Budget, NetworkConfig, TrainConfig, read_metrics, train};
-use ictrl_sim::env::Randomization;
+use ictrl_learn::{Budget, Method, NetworkConfig, TrainConfig, read_metrics, train};
+use ictrl_sim::env::{ActionMode, Randomization, RewardConfig};
 
-#[test]
-fn ppo_improves_the_return_on_real_physics() {
+/// What the DeepMimic bandit must gain: measured 0.170 → 0.226 over the 12 iterations (margin 0.049,
+/// rising every iteration, entropy 22.3 → 15.0); half the margin is asserted.
+const MARGIN_DEEPMIMIC: f64 = 0.025;
+
+/// The one-step bandit on BRUCE's standing reference with `method`'s action mode and reward: the episodic
+/// return and the policy entropy per iteration.
+fn bandit(method: Method) -> (Vec<f64>, Vec<f64>, Vec<std::collections::BTreeMap<String, f64>>) {
     let bruce = robot("bruce");
     let mut config = TrainConfig::new("bruce");
     config.seed = 3;
     config.env.randomization = Randomization::OFF;
+    if method == Method::Deepmimic {
+        config.env.action = ActionMode::Targets;
+        config.env.rewards = RewardConfig::deepmimic();
+    }
     // σ = 1 (CleanRL's initial policy, not the project default), a small network.
     config.network = NetworkConfig::new().with_hidden_size(64).with_hidden_layers(2).with_init_log_std(0.0);
     config.ppo.num_envs = 32;
@@ -41,19 +50,40 @@ fn ppo_improves_the_return_on_real_physics() {
     config.budget = Budget::steps(iterations * 32 * 32);
     config.checkpoint_every = 1000;
 
-    let out = tmpdir("learning");
+    let out = tmpdir(&format!("learning-{}", method.as_str()));
     let summary =
         train(config, vec![standing(&bruce, 2, "one-step")], &out, false, Arc::new(AtomicBool::new(false)), |_| {})
             .expect("train");
     assert_eq!(summary.iterations, iterations);
     let lines = read_metrics(&out).expect("metrics");
+    let _ = std::fs::remove_dir_all(&out);
     let ret: Vec<f64> = lines.iter().map(|l| l.metrics["charts/episodic_return"]).collect();
     let entropy: Vec<f64> = lines.iter().map(|l| l.metrics["losses/entropy"]).collect();
+    (ret, entropy, lines.into_iter().map(|l| l.metrics).collect())
+}
+
+fn margin(ret: &[f64]) -> f64 {
     let first = (ret[0] + ret[1]) / 2.0;
     let last = (ret[ret.len() - 2] + ret[ret.len() - 1]) / 2.0;
-    eprintln!("episodic return per iteration: {ret:.3?}\nentropy: {entropy:.2?}\nmargin {:.3}", last - first);
-    assert!(last - first > 0.06, "return should rise clearly: {ret:?}");
+    last - first
+}
+
+#[test]
+fn ppo_improves_the_return_on_real_physics() {
+    let (ret, entropy, metrics) = bandit(Method::Ictrl);
+    eprintln!("episodic return per iteration: {ret:.3?}\nentropy: {entropy:.2?}\nmargin {:.3}", margin(&ret));
+    assert!(margin(&ret) > 0.06, "return should rise clearly: {ret:?}");
     assert!(entropy[entropy.len() - 1] < entropy[0] - 1.0, "exploration noise should shrink: {entropy:?}");
-    assert!(lines.iter().all(|l| l.metrics["train/living_rate"] == 1.0));
-    let _ = std::fs::remove_dir_all(&out);
+    assert!(metrics.iter().all(|m| m["train/living_rate"] == 1.0));
+}
+
+/// The same bandit with DeepMimic's objective: the policy's outputs are the PD targets and the return is
+/// DeepMimic's reward, which PPO raises by moving the targets' noise and mean towards the reference.
+#[test]
+fn ppo_improves_deepmimic_s_objective_with_target_actions() {
+    let (ret, entropy, metrics) = bandit(Method::Deepmimic);
+    eprintln!("episodic return per iteration: {ret:.3?}\nentropy: {entropy:.2?}\nmargin {:.3}", margin(&ret));
+    assert!(margin(&ret) > MARGIN_DEEPMIMIC, "return should rise clearly: {ret:?}");
+    assert!(entropy[entropy.len() - 1] < entropy[0] - 1.0, "exploration noise should shrink: {entropy:?}");
+    assert!(metrics.iter().all(|m| m.contains_key("reward/dm_pose") && m["reward/joint"] == 0.0), "{metrics:?}");
 }

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use common::{quick_config, robot, standing, tmpdir};
 use ictrl_learn::checkpoint::{self, LATEST_FILE};
 use ictrl_learn::{Budget, CheckpointPolicy, StopReason, read_metrics, train};
-use ictrl_sim::env::{ObsLayout, Policy, RewardTerms};
+use ictrl_sim::env::{ObsLayout, Policy};
 
 fn no_cancel() -> Arc<AtomicBool> {
     Arc::new(AtomicBool::new(false))
@@ -54,8 +54,10 @@ fn smoke_two_iterations_log_every_metric_and_write_a_loadable_checkpoint() {
         let v = m.get(key).unwrap_or_else(|| panic!("metric {key} missing: {m:?}"));
         assert!(v.is_finite(), "{key} = {v}");
     }
-    for name in RewardTerms::names() {
-        assert!(m.contains_key(&format!("reward/{name}")), "reward/{name} missing");
+    // Every I-CTRL term is logged; DeepMimic's (unused here) are not.
+    for term in &ictrl_sim::env::rewards::TERMS {
+        let logged = m.contains_key(&format!("reward/{}", term.name));
+        assert_eq!(logged, !term.optional, "reward/{} logged: {logged}", term.name);
     }
     // 12-frame clips end every 11 steps: episodes finished and were logged.
     let finished: f64 = lines.iter().map(|l| l.metrics["train/episodes"]).sum();

@@ -213,6 +213,10 @@ pub struct TrainArgs {
     pub robot: String,
     #[command(flatten)]
     pub motions: MotionSelection,
+    /// What to train: `ictrl` (the bounded residual) or the `deepmimic` baseline (the policy outputs PD
+    /// targets, DeepMimic's reward, random start frames); kept on --resume.
+    #[arg(long, default_value = "ictrl", value_parser = parse_method)]
+    pub method: ictrl_learn::Method,
     /// Wall-clock budget of this call (with --steps too: whichever comes first).
     #[arg(long)]
     pub minutes: Option<f64>,
@@ -271,6 +275,11 @@ pub struct TrainArgs {
     pub num_minibatches: Option<usize>,
 }
 
+fn parse_method(text: &str) -> Result<ictrl_learn::Method, String> {
+    serde_json::from_value(serde_json::Value::String(text.to_string()))
+        .map_err(|_| format!("unknown method '{text}': ictrl or deepmimic"))
+}
+
 /// The flags of `ictrl train` as the options every front end shares (the motion selection aside).
 impl TryFrom<&TrainArgs> for ictrl_learn::TrainOptions {
     type Error = anyhow::Error;
@@ -278,6 +287,7 @@ impl TryFrom<&TrainArgs> for ictrl_learn::TrainOptions {
     fn try_from(a: &TrainArgs) -> anyhow::Result<Self> {
         Ok(Self {
             robot: a.robot.clone(),
+            method: a.method,
             minutes: a.minutes,
             steps: a.steps,
             delta: a.delta.delta()?,

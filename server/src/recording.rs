@@ -137,7 +137,7 @@ impl Recorder {
                     .with_radii([0.008f32]),
             )?;
         }
-        for (name, v) in RewardTerms::names().zip(terms.values()) {
+        for (name, v) in terms.written() {
             rec.log(format!("scalars/reward/{name}"), &rerun::Scalars::single(v))?;
         }
         for (name, v) in [

@@ -8,7 +8,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use ictrl_learn::{EvalReport, MetricsLine, PolicyConfig, TrainConfig};
+use ictrl_learn::{EvalReport, Method, MetricsLine, PolicyConfig, TrainConfig};
 use ictrl_motions::{ImportReport, MotionEntry, ReferenceMotion, RetargetReport};
 use ictrl_robots::{JointGroup, Robot};
 use ictrl_sim::env::{Delta, MetricsSummary, ObsVersion};
@@ -279,6 +279,9 @@ pub struct CheckpointSummary {
     pub shipped: bool,
     /// The robot's library policy, `<robot>-library`.
     pub library: bool,
+    /// How it was trained: `ictrl` (a bounded residual) or `deepmimic` (it outputs the PD targets).
+    #[schema(value_type = String)]
+    pub method: Method,
     /// The observation layout the policy reads (`v1`, `v2`).
     #[schema(value_type = String)]
     pub observation: ObsVersion,

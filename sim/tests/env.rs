@@ -327,3 +327,49 @@ fn training_reference_noise_varies_per_episode_and_only_the_actor_sees_it() {
         block(env.critic_layout(), &obs.critic_obs, "q_ref")
     );
 }
+
+/// DeepMimic's action mode: the raw action stands for the PD targets themselves (u = 0 → each joint's
+/// midpoint, ±1 → its limits), the residual the step reports is measured from q_ref, and the DeepMimic reward
+/// is positive and tracks the reference: standing on the reference scores higher than falling away from it.
+#[test]
+fn in_target_mode_the_action_is_the_pd_target_and_deepmimic_s_reward_tracks_the_reference() {
+    use ictrl_sim::env::{ActionMode, target_from_action};
+    let t = template("bruce");
+    let joints = &t.robot.model.joints;
+    let track = standing_track(&t, 120);
+    let config = EnvConfig { action: ActionMode::Targets, rewards: RewardConfig::deepmimic(), ..EnvConfig::evaluation() };
+    let mut env = ImitationEnv::new(t.clone(), config).expect("env");
+    env.reset(track.clone(), 0, 1).expect("reset");
+    let q_ref = &track.frames[1].q_rad;
+    let out = env.step(&vec![0.0; joints.len()]).expect("step");
+    for ((j, r), q) in joints.iter().zip(&out.info.residual_rad).zip(q_ref) {
+        let mid = 0.5 * (j.lower_rad + j.upper_rad);
+        assert!((r - (mid - q)).abs() < 1e-12, "{}: q_des − q_ref = {r}, midpoint {mid}, q_ref {q}", j.name);
+    }
+    assert_eq!(target_from_action(1.0, -0.5, 1.5), 1.5);
+    assert_eq!(target_from_action(-3.0, -0.5, 1.5), -0.5, "clamped to the limit");
+    assert_eq!(target_from_action(f32::NAN, -0.5, 1.5), 0.5);
+    let only_deepmimic = out.terms.get("joint") == Some(0.0) && out.terms.get("dm_pose").is_some_and(|v| v > 0.0);
+    assert!(only_deepmimic, "{:?}", out.terms);
+
+    // Targets that are the reference itself (u such that m + h·u = q_ref) against targets 60 % of the way to
+    // every joint's upper limit.
+    let u_ref: Vec<f32> = joints
+        .iter()
+        .zip(&track.frames[0].q_rad)
+        .map(|(j, q)| ((q - 0.5 * (j.lower_rad + j.upper_rad)) / (0.5 * (j.upper_rad - j.lower_rad))) as f32)
+        .collect();
+    let mut mean_reward = |u: &[f32]| {
+        env.reset(track.clone(), 0, 1).expect("reset");
+        let mut sum = 0.0;
+        let mut n = 0;
+        while !env.is_done() && n < 60 {
+            sum += env.step(u).expect("step").reward;
+            n += 1;
+        }
+        sum / 60.0
+    };
+    let (tracking, off) = (mean_reward(&u_ref), mean_reward(&vec![0.6; joints.len()]));
+    assert!(tracking > off + 0.1, "tracking the reference {tracking} vs targets away from it {off}");
+    assert!(tracking > 0.5 && tracking <= 1.0, "DeepMimic's reward is at most 1: {tracking}");
+}

@@ -81,8 +81,16 @@ export class Training extends EventTarget {
     $('#job-category').addEventListener('change', () => this.#updateMotionSummary());
     $('#job-robot').addEventListener('change', () => this.#updateCheckpointPicker());
     $('#job-start').addEventListener('click', () => this.startJob());
-    $('#job-delta-unbounded').addEventListener('change', (e) => {
-      for (const g of ['legs', 'torso', 'arms']) $(`#job-delta-${g}`).disabled = e.target.checked;
+    const syncDelta = () => {
+      const targets = $('#job-method').value === 'deepmimic'; // the policy outputs the targets: no δ
+      $('#job-delta-unbounded').disabled = targets;
+      for (const g of ['legs', 'torso', 'arms']) $(`#job-delta-${g}`).disabled = targets || $('#job-delta-unbounded').checked;
+    };
+    $('#job-delta-unbounded').addEventListener('change', syncDelta);
+    $('#job-method').addEventListener('change', () => {
+      // DeepMimic starts every episode at a random frame (reference state initialisation).
+      $('#job-rsi').value = $('#job-method').value === 'deepmimic' ? '1' : '0';
+      syncDelta();
     });
     $('#job-cancel').addEventListener('click', () => this.job && this.cancel(this.job.id));
     this.#syncFormKind();
@@ -136,6 +144,7 @@ export class Training extends EventTarget {
       const unit = $('#job-budget-unit').value;
       return {
         kind: 'train', robot, motions, [unit]: n,
+        method: $('#job-method').value,
         delta: $('#job-delta-unbounded').checked
           ? { legs_deg: null, torso_deg: null, arms_deg: null } // unbounded: the API's JSON for +∞
           : {

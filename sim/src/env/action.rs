@@ -17,6 +17,38 @@ pub const MAX_FINITE_DELTA_DEG: f64 = 180.0;
 /// initial policy's `u ~ N(0, 1)` perturbs about as much as δ = 30°.
 pub const UNBOUNDED_ACTION_SCALE_RAD: f64 = 0.5;
 
+/// How the policy's raw action `u` becomes the PD targets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionMode {
+    /// I-CTRL: `q_des = q_ref + a(u)`, the bounded residual ([`ResidualMap`]).
+    #[default]
+    Residual,
+    /// DeepMimic: the policy outputs the PD targets themselves, `q_des = m + h·u` per joint with `m` and `h`
+    /// the midpoint and half-width of its limits (ours: `u ∈ [−1, 1]` spans the joint); the reference
+    /// reaches the policy only through its observation.
+    Targets,
+}
+
+impl ActionMode {
+    pub fn is_residual(&self) -> bool {
+        *self == ActionMode::Residual
+    }
+}
+
+/// The PD target of raw output `u` in [`ActionMode::Targets`] for a joint with limits `[lower, upper]` (rad),
+/// clamped to them. A non-finite `u` counts as 0; a joint without finite limits is centred on 0 with a
+/// half-width of π.
+pub fn target_from_action(u: f32, lower: f64, upper: f64) -> f64 {
+    let u = if u.is_finite() { u as f64 } else { 0.0 };
+    let (mid, half) = if lower.is_finite() && upper.is_finite() {
+        (0.5 * (lower + upper), 0.5 * (upper - lower))
+    } else {
+        (0.0, std::f64::consts::PI)
+    };
+    (mid + half * u).clamp(lower, upper)
+}
+
 /// Residual bound per joint group, in degrees. `f64::INFINITY` means unbounded; in JSON write `null`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Delta {

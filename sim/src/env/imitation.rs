@@ -2,7 +2,8 @@
 //! policy. Control at 60 Hz (one reference frame per step), physics at 120 Hz (two steps per action).
 //!
 //! Step semantics: at frame `f` the observation carries the robot's state and the goal of frame `f + 1`;
-//! `step(u)` sets `q_des = q_ref[f + 1] + a(u)`, simulates 1/60 s and scores the robot against frame `f + 1`.
+//! `step(u)` sets `q_des = q_ref[f + 1] + a(u)` (or, for a DeepMimic policy, the targets `u` stands for:
+//! [`ActionMode`]), simulates 1/60 s and scores the robot against frame `f + 1`.
 //! The episode ends when the last frame is reached (`motion_end`), on a fall (`fell`), when physics blows up
 //! (`diverged`) or, if [`Termination::end_on_root_deviation`] is set, when the root strays too far.
 
@@ -15,13 +16,13 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use super::action::{Delta, ResidualMap};
+use super::action::{ActionMode, Delta, ResidualMap, target_from_action};
 use super::metrics::{MetricsAccumulator, RolloutReport, StepErrors};
 use super::observation::{ObsLayout, ObsVersion};
 use super::policy::Policy;
 use super::randomization::Randomization;
 use super::rewards::{self, RewardConfig, RewardTerms, StepScene};
-use super::track::{Track, keypoints_in_root};
+use super::track::{Track, end_effector_points, end_effectors_world, keypoints_in_root};
 use crate::error::{Result, SimError};
 use crate::physics::{RobotState, RobotTemplate, RobotWorld, Terrain, WorldParams};
 
@@ -64,6 +65,10 @@ pub struct EnvConfig {
     #[serde(default = "ObsVersion::legacy")]
     pub observation: ObsVersion,
     pub delta: Delta,
+    /// How actions become PD targets (default: the bounded residual; configurations saved before the field
+    /// existed are residual).
+    #[serde(default, skip_serializing_if = "ActionMode::is_residual")]
+    pub action: ActionMode,
     pub rewards: RewardConfig,
     pub randomization: Randomization,
     pub terrain: TerrainKind,
@@ -85,6 +90,7 @@ impl Default for EnvConfig {
     fn default() -> Self {
         Self {
             delta: Delta::default(),
+            action: ActionMode::Residual,
             rewards: RewardConfig::default(),
             randomization: Randomization::default(),
             terrain: TerrainKind::Flat,
@@ -104,11 +110,14 @@ impl EnvConfig {
     }
 
     /// These settings with the policy's solver settings, when the policy knows the physics it was trained in
-    /// and none are set here, and with the observation layout the policy reads.
+    /// and none are set here, and with the observation layout, action mode and (when not the default) reward
+    /// the policy was trained with.
     pub fn for_policy(self, policy: &dyn Policy) -> Self {
         Self {
             solver: self.solver.or_else(|| policy.solver()),
             observation: policy.observation().unwrap_or(self.observation),
+            action: policy.action().unwrap_or(self.action),
+            rewards: policy.rewards().unwrap_or(self.rewards),
             ..self
         }
     }
@@ -202,6 +211,8 @@ pub struct ImitationEnv {
     metrics: MetricsAccumulator,
     end: Option<DoneReason>,
     success_threshold_m: f64,
+    /// The hands and feet as (link, point in the link frame), for the end-effector reward.
+    effectors: Vec<(usize, Vector3<f64>)>,
 }
 
 impl ImitationEnv {
@@ -229,6 +240,7 @@ impl ImitationEnv {
             metrics: MetricsAccumulator::new(success_threshold_m),
             end: None,
             success_threshold_m,
+            effectors: end_effector_points(robot),
             template,
             config,
         })
@@ -353,16 +365,22 @@ impl ImitationEnv {
         let next = self.frame + 1;
         let goal = &track.frames[next];
 
-        // Bounded residual → PD targets (clamped to the joint limits, which only shrinks the residual).
-        let mut residual = vec![0.0; dof];
-        self.residual.residual(u, &mut residual);
-        let q_des: Vec<f64> = robot
-            .model
-            .joints
-            .iter()
-            .zip(self.goal_q_noisy.iter().zip(&residual))
-            .map(|(j, (q_ref, a))| (q_ref + a).clamp(j.lower_rad, j.upper_rad))
-            .collect();
+        let joints = &robot.model.joints;
+        let q_des: Vec<f64> = match self.config.action {
+            // Bounded residual → PD targets (clamped to the joint limits, which only shrinks the residual).
+            ActionMode::Residual => {
+                let mut residual = vec![0.0; dof];
+                self.residual.residual(u, &mut residual);
+                joints
+                    .iter()
+                    .zip(self.goal_q_noisy.iter().zip(&residual))
+                    .map(|(j, (q_ref, a))| (q_ref + a).clamp(j.lower_rad, j.upper_rad))
+                    .collect()
+            }
+            ActionMode::Targets => {
+                joints.iter().zip(u).map(|(j, &x)| target_from_action(x, j.lower_rad, j.upper_rad)).collect()
+            }
+        };
         world.set_targets(&q_des);
         let mut energy = 0.0f64;
         for _ in 0..PHYSICS_STEPS_PER_ACTION {
@@ -410,14 +428,18 @@ impl ImitationEnv {
             || torso.translation.z
                 < self.config.termination.min_torso_height_frac * goal.torso_pose_world.translation.z
                     + self.config.terrain_height();
+        let effectors = end_effectors_world(&self.effectors, &poses);
         let scene = StepScene {
             goal,
+            root: &root,
             torso: &torso,
             q: &q,
             qd: &qd,
             prev_qd: &self.prev_qd,
             dt_s: track.dt_s,
             feet,
+            end_effectors: &effectors,
+            com: robot.model.center_of_mass(&poses).coords.into(),
             contacts,
             power_w: energy,
             fell,

@@ -13,7 +13,7 @@ mod track;
 mod vec_env;
 
 pub use bench::{EnvBench, bench_env};
-pub use action::{Delta, PAPER_DELTA_DEG, ResidualMap};
+pub use action::{ActionMode, Delta, PAPER_DELTA_DEG, ResidualMap, target_from_action};
 pub use imitation::{
     DoneReason, EnvConfig, ImitationEnv, Observation, PHYSICS_STEPS_PER_ACTION, StepInfo, StepOutput, Termination,
     TerrainKind,
@@ -23,5 +23,5 @@ pub use observation::{ObsLayout, ObsVersion};
 pub use policy::{Policy, ZeroPolicy, delta_for};
 pub use randomization::Randomization;
 pub use rewards::{RewardConfig, RewardTerms};
-pub use track::{Track, TrackFrame, TrackInput, keypoint_links};
+pub use track::{END_EFFECTOR_POINTS, Track, TrackFrame, TrackInput, end_effector_points, keypoint_links};
 pub use vec_env::VecEnv;

@@ -21,6 +21,16 @@ pub trait Policy: Send {
     fn observation(&self) -> Option<super::ObsVersion> {
         None
     }
+    /// How the policy's actions become PD targets, when known (a checkpoint): a DeepMimic policy outputs the
+    /// targets themselves.
+    fn action(&self) -> Option<super::ActionMode> {
+        None
+    }
+    /// The reward the policy was trained with, when it is not the default one (a DeepMimic policy's): the
+    /// reward its rollouts and evaluations report.
+    fn rewards(&self) -> Option<super::RewardConfig> {
+        None
+    }
 }
 
 /// The δ to run `policy` with: the one given, else the policy's own, else the paper's.

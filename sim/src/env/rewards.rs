@@ -6,6 +6,11 @@
 //! measure function and one row; [`score`] is the only place that turns measures into reward, and the config,
 //! the per-step [`RewardTerms`], their logs (`reward/<name>`) and their JSON all follow the table.
 //!
+//! The table also holds DeepMimic's imitation reward (Peng et al. 2018, eq. 4–8: pose, velocity, end-effector
+//! and centre-of-mass terms, weights 0.65 / 0.1 / 0.15 / 0.1), the `dm_*` terms, for the DeepMimic baseline
+//! ([`RewardConfig::deepmimic`]). They are *optional* terms: unused (weight 0) in I-CTRL runs, and then left
+//! out of configs, reports and logs, which therefore read as they did before the terms existed.
+//!
 //! Taken literally from the paper's table, the energy term is `1e-6 · exp(−‖τ·q̇‖)`: at most 1e-6, so it
 //! barely shapes learning. We keep it as written (and log it) rather than invent another form.
 
@@ -43,6 +48,14 @@ pub enum Weight {
 }
 
 impl Weight {
+    /// A weight that gives no reward whatever the measure.
+    pub fn is_zero(&self) -> bool {
+        match self {
+            Weight::Exp(t) => t.weight == 0.0,
+            Weight::Penalty(lambda) => *lambda == 0.0,
+        }
+    }
+
     /// The reward of `measure`.
     pub fn eval(&self, measure: f64) -> f64 {
         match self {
@@ -61,6 +74,7 @@ impl Weight {
 /// What a term is measured on: the robot after one step and the (clean) reference frame it should match.
 pub struct StepScene<'a> {
     pub goal: &'a TrackFrame,
+    pub root: &'a Isometry3<f64>,
     pub torso: &'a Isometry3<f64>,
     /// Joint positions (rad) and velocities (rad/s) after the step, and the velocities one step before.
     pub q: &'a [f64],
@@ -69,6 +83,10 @@ pub struct StepScene<'a> {
     pub dt_s: f64,
     /// Left and right foot link origins in the world (m).
     pub feet: [[f64; 3]; 2],
+    /// Hands and feet (the track's end-effector points) in the world (m), in the order of the goal's.
+    pub end_effectors: &'a [[f64; 3]],
+    /// Centre of mass in the world (m).
+    pub com: [f64; 3],
     pub contacts: [bool; 2],
     /// The largest joint power norm `‖τ ⊙ q̇‖` over the step's physics substeps (W).
     pub power_w: f64,
@@ -83,6 +101,9 @@ pub struct Term {
     pub key: &'static str,
     /// Its weight by default (the paper's).
     pub default: Weight,
+    /// A term runs do not use by default (weight 0): configs, reports and logs leave it out while it is
+    /// unused, and read its absence as unused.
+    pub optional: bool,
     /// Its measure: a distance for an exponential term, 1 or 0 (the event happened or not) for a penalty.
     pub measure: fn(&StepScene) -> f64,
 }
@@ -96,35 +117,85 @@ fn event(happened: bool) -> f64 {
 }
 
 /// Every reward term, in the order of logs and reports.
-pub const TERMS: [Term; 8] = [
+pub const TERMS: [Term; 12] = [
     Term {
         name: "torso_pos",
         key: "torso_pos",
         default: exp(0.5, 10.0),
+        optional: false,
         measure: |s| torso_pos_distance(&vec3(&s.torso.translation.vector), &vec3(&s.goal.torso_pose_world.translation.vector)),
     },
     Term {
         name: "torso_rot",
         key: "torso_rot",
         default: exp(0.5, 10.0),
+        optional: false,
         measure: |s| torso_rot_distance(&quat(&s.torso.rotation), &quat(&s.goal.torso_pose_world.rotation)),
     },
-    Term { name: "joint", key: "joint", default: exp(1.0, 5.0), measure: |s| joint_distance(s.q, &s.goal.q_rad) },
-    Term { name: "foot", key: "foot", default: exp(0.5, 10.0), measure: |s| foot_distance(&s.feet, &s.goal.feet_world) },
-    Term { name: "energy", key: "energy", default: exp(1e-6, 1.0), measure: |s| s.power_w },
+    Term {
+        name: "joint",
+        key: "joint",
+        default: exp(1.0, 5.0),
+        optional: false,
+        measure: |s| joint_distance(s.q, &s.goal.q_rad),
+    },
+    Term {
+        name: "foot",
+        key: "foot",
+        default: exp(0.5, 10.0),
+        optional: false,
+        measure: |s| foot_distance(&s.feet, &s.goal.feet_world),
+    },
+    Term { name: "energy", key: "energy", default: exp(1e-6, 1.0), optional: false, measure: |s| s.power_w },
     Term {
         name: "smooth",
         key: "smooth",
         default: exp(0.3, 0.1),
+        optional: false,
         measure: |s| smooth_distance(s.qd, s.prev_qd, s.dt_s),
     },
     Term {
         name: "contact",
         key: "contact_penalty",
         default: Weight::Penalty(1.0),
+        optional: false,
         measure: |s| event(s.contacts != s.goal.contacts),
     },
-    Term { name: "terminate", key: "terminate_penalty", default: Weight::Penalty(20.0), measure: |s| event(s.fell) },
+    Term {
+        name: "terminate",
+        key: "terminate_penalty",
+        default: Weight::Penalty(20.0),
+        optional: false,
+        measure: |s| event(s.fell),
+    },
+    Term {
+        name: "dm_pose",
+        key: "dm_pose",
+        default: exp(0.0, 2.0),
+        optional: true,
+        measure: |s| dm_pose_distance(s.q, &s.goal.q_rad, s.root, &s.goal.root_pose_world),
+    },
+    Term {
+        name: "dm_velocity",
+        key: "dm_velocity",
+        default: exp(0.0, 0.1),
+        optional: true,
+        measure: |s| squared(s.qd.iter().zip(&s.goal.qd_rad_s).map(|(a, b)| a - b)),
+    },
+    Term {
+        name: "dm_end_effector",
+        key: "dm_end_effector",
+        default: exp(0.0, 40.0),
+        optional: true,
+        measure: |s| dm_end_effector_distance(s.end_effectors, &s.goal.end_effectors_world),
+    },
+    Term {
+        name: "dm_com",
+        key: "dm_com",
+        default: exp(0.0, 10.0),
+        optional: true,
+        measure: |s| squared(s.com.iter().zip(&s.goal.com_world).map(|(a, b)| a - b)),
+    },
 ];
 
 /// How many terms there are.
@@ -166,25 +237,54 @@ impl RewardConfig {
     pub fn weight(&self, name: &str) -> Option<Weight> {
         term_index(name).map(|i| self.weights[i])
     }
+
+    /// DeepMimic's imitation reward (Peng et al. 2018): `0.65·exp(−2·Σ‖q̂ ⊖ q‖²) + 0.1·exp(−0.1·Σ‖q̇̂ − q̇‖²) +
+    /// 0.15·exp(−40·Σ‖p̂_e − p_e‖²) + 0.1·exp(−10·‖p̂_c − p_c‖²)`, every I-CTRL term at weight 0. A fall ends
+    /// the episode (early termination) without a penalty: the reward is positive, so an ended episode loses
+    /// what it would have earned.
+    pub fn deepmimic() -> Self {
+        let weights = TERMS.map(|t| match (t.name, t.default) {
+            ("dm_pose", _) => exp(0.65, 2.0),
+            ("dm_velocity", _) => exp(0.1, 0.1),
+            ("dm_end_effector", _) => exp(0.15, 40.0),
+            ("dm_com", _) => exp(0.1, 10.0),
+            (_, Weight::Exp(e)) => exp(0.0, e.lambda),
+            (_, Weight::Penalty(_)) => Weight::Penalty(0.0),
+        });
+        Self { weights }
+    }
+
+    /// Whether the term at `index` of [`TERMS`] is written and logged: every term but an unused optional one.
+    pub fn uses(&self, index: usize) -> bool {
+        !TERMS[index].optional || !self.weights[index].is_zero()
+    }
 }
 
 impl Serialize for RewardConfig {
+    /// Every term's weight under its key, but an unused optional term's.
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut map = serializer.serialize_map(Some(N_TERMS))?;
-        for (term, weight) in TERMS.iter().zip(&self.weights) {
-            map.serialize_entry(term.key, weight)?;
+        let mut map = serializer.serialize_map(None)?;
+        for (i, (term, weight)) in TERMS.iter().zip(&self.weights).enumerate() {
+            if self.uses(i) {
+                map.serialize_entry(term.key, weight)?;
+            }
         }
         map.end()
     }
 }
 
 impl<'de> Deserialize<'de> for RewardConfig {
-    /// Every term's key must be there with a weight of its kind; other keys are ignored.
+    /// Every term's key must be there with a weight of its kind (an optional term's may be absent: unused);
+    /// other keys are ignored.
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
         let mut given: BTreeMap<String, serde_json::Value> = BTreeMap::deserialize(deserializer)?;
         let mut weights = TERMS.map(|t| t.default);
         for (term, weight) in TERMS.iter().zip(&mut weights) {
-            let value = given.remove(term.key).ok_or_else(|| D::Error::missing_field(term.key))?;
+            let value = match given.remove(term.key) {
+                Some(v) => v,
+                None if term.optional => continue,
+                None => return Err(D::Error::missing_field(term.key)),
+            };
             *weight = match term.default {
                 Weight::Exp(_) => Weight::Exp(serde_json::from_value(value).map_err(|e| {
                     D::Error::custom(format!("reward weight '{}': {e} (expected {{weight, lambda}})", term.key))
@@ -224,6 +324,11 @@ impl RewardTerms {
         self.0
     }
 
+    /// The terms that are written (JSON, logs, recordings): every term but an unused optional one (value 0).
+    pub fn written(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        TERMS.iter().zip(self.0).filter(|(t, v)| !t.optional || *v != 0.0).map(|(t, v)| (t.name, v))
+    }
+
     /// Adds `other` term by term (for averages).
     pub fn add(&mut self, other: &RewardTerms) {
         for (a, b) in self.0.iter_mut().zip(other.0) {
@@ -238,9 +343,10 @@ impl RewardTerms {
 }
 
 impl Serialize for RewardTerms {
+    /// Every term's value under its name, but an optional term's that is 0 (unused).
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut map = serializer.serialize_map(Some(N_TERMS))?;
-        for (name, value) in Self::names().zip(self.0) {
+        let mut map = serializer.serialize_map(None)?;
+        for (name, value) in self.written() {
             map.serialize_entry(name, &value)?;
         }
         map.end()
@@ -248,12 +354,16 @@ impl Serialize for RewardTerms {
 }
 
 impl<'de> Deserialize<'de> for RewardTerms {
-    /// Every term must be there; other keys are ignored.
+    /// Every term must be there (an optional term's absence reads as 0); other keys are ignored.
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
         let given: BTreeMap<String, f64> = BTreeMap::deserialize(deserializer)?;
         let mut terms = RewardTerms::default();
-        for (name, value) in Self::names().zip(&mut terms.0) {
-            *value = *given.get(name).ok_or_else(|| D::Error::missing_field(name))?;
+        for (term, value) in TERMS.iter().zip(&mut terms.0) {
+            *value = match given.get(term.name) {
+                Some(v) => *v,
+                None if term.optional => 0.0,
+                None => return Err(D::Error::missing_field(term.name)),
+            };
         }
         Ok(terms)
     }
@@ -300,8 +410,24 @@ pub fn smooth_distance(qd_rad_s: &[f64], qd_prev_rad_s: &[f64], dt_s: f64) -> f6
     l2(qd_rad_s.iter().zip(qd_prev_rad_s).map(|(a, b)| (a - b) / dt_s))
 }
 
+/// DeepMimic's pose distance: `Σ_j (q_j − q̂_j)²` over the joints (each one rotation axis, so the
+/// quaternion difference of the paper is the angle difference) plus the squared angle between the root
+/// orientations (rad²).
+pub fn dm_pose_distance(q: &[f64], q_ref: &[f64], root: &Isometry3<f64>, root_ref: &Isometry3<f64>) -> f64 {
+    squared(q.iter().zip(q_ref).map(|(a, b)| a - b)) + root.rotation.angle_to(&root_ref.rotation).powi(2)
+}
+
+/// DeepMimic's end-effector distance: `Σ_e ‖p_e − p̂_e‖²` (m²).
+pub fn dm_end_effector_distance(p: &[[f64; 3]], p_ref: &[[f64; 3]]) -> f64 {
+    squared(p.iter().flatten().zip(p_ref.iter().flatten()).map(|(a, b)| a - b))
+}
+
+fn squared(it: impl Iterator<Item = f64>) -> f64 {
+    it.map(|x| x * x).sum()
+}
+
 fn l2(it: impl Iterator<Item = f64>) -> f64 {
-    it.map(|x| x * x).sum::<f64>().sqrt()
+    squared(it).sqrt()
 }
 
 #[cfg(test)]
@@ -321,6 +447,8 @@ mod tests {
             feet_world: [[0.0; 3], [0.0; 3]],
             contacts: [true, true],
             keypoints_root: Vec::new(),
+            end_effectors_world: vec![[0.0; 3], [1.0, 0.0, 0.0]],
+            com_world: [0.0, 0.0, 0.5],
         }
     }
 
@@ -332,14 +460,18 @@ mod tests {
             Translation3::new(1.3, 2.4, 0.8),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2),
         );
+        let root = Isometry3::identity();
         let scene = StepScene {
             goal: &goal,
+            root: &root,
             torso: &torso,
             q: &[3.0, 4.0],
             qd: &[1.0, 0.0],
             prev_qd: &[0.0, 0.0],
             dt_s: 0.5,
             feet: [[0.1, 0.0, 0.0], [0.1, 0.0, 0.0]],
+            end_effectors: &[[0.0; 3], [1.0, 0.0, 0.0]],
+            com: [0.0, 0.0, 0.5],
             contacts: [true, false],
             power_w: 2.0,
             fell: true,
@@ -363,7 +495,57 @@ mod tests {
         let calm = StepScene { contacts: [true, true], fell: false, ..scene };
         let terms = score(&RewardConfig::default(), &calm);
         assert_eq!((terms.get("contact"), terms.get("terminate")), (Some(0.0), Some(0.0)));
-        assert_eq!(diverged(&RewardConfig::default()).values(), [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -20.0]);
+        let mut want = [0.0; N_TERMS];
+        want[7] = -20.0;
+        assert_eq!(diverged(&RewardConfig::default()).values(), want);
+        for name in ["dm_pose", "dm_velocity", "dm_end_effector", "dm_com"] {
+            assert_eq!(terms.get(name), Some(0.0), "{name} is unused in I-CTRL");
+        }
+    }
+
+    /// DeepMimic's reward on a tiny case, by hand: two joints off by 0.3 and −0.4 rad, the root turned by
+    /// 0.1 rad, joint velocities off by 1 and 2 rad/s, one hand 0.2 m away, the centre of mass 0.1 m low.
+    #[test]
+    fn deepmimic_s_reward_matches_the_paper_s_formula() {
+        let goal = TrackFrame { q_rad: vec![0.5, 0.5], qd_rad_s: vec![0.0, 1.0], ..frame() };
+        let root = Isometry3::from_parts(
+            Translation3::new(0.3, 0.0, 0.0),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.1),
+        );
+        let scene = StepScene {
+            goal: &goal,
+            root: &root,
+            torso: &Isometry3::identity(),
+            q: &[0.8, 0.1],
+            qd: &[1.0, 3.0],
+            prev_qd: &[0.0, 0.0],
+            dt_s: 1.0 / 60.0,
+            feet: [[0.0; 3]; 2],
+            end_effectors: &[[0.0, 0.2, 0.0], [1.0, 0.0, 0.0]],
+            com: [0.0, 0.0, 0.4],
+            contacts: [false, false],
+            power_w: 100.0,
+            fell: true,
+        };
+        let config = RewardConfig::deepmimic();
+        let terms = score(&config, &scene);
+        let pose = 0.65 * (-2.0f64 * (0.09 + 0.16 + 0.01)).exp();
+        let velocity = 0.1 * (-0.1f64 * (1.0 + 4.0)).exp();
+        let end_effector = 0.15 * (-40.0f64 * 0.04).exp();
+        let com = 0.1 * (-10.0f64 * 0.01).exp();
+        for (name, value) in [("dm_pose", pose), ("dm_velocity", velocity), ("dm_end_effector", end_effector), ("dm_com", com)] {
+            let got = terms.get(name).expect(name);
+            assert!((got - value).abs() <= 1e-12, "{name}: {got} vs {value}");
+        }
+        assert!((terms.total() - (pose + velocity + end_effector + com)).abs() <= 1e-12, "only DeepMimic's terms count");
+        assert_eq!(terms.get("terminate"), Some(0.0), "early termination, no penalty");
+        // Its config and terms are written with every term; I-CTRL's without the unused ones.
+        let written = serde_json::to_value(config).expect("json");
+        assert_eq!(written["dm_pose"], serde_json::json!({"weight": 0.65, "lambda": 2.0}));
+        assert_eq!(serde_json::from_value::<RewardConfig>(written).expect("read back"), config);
+        let values = serde_json::to_value(terms).expect("json");
+        assert_eq!(values.as_object().map(|o| o.len()), Some(N_TERMS));
+        assert_eq!(serde_json::from_value::<RewardTerms>(values).expect("read back"), terms);
     }
 
     /// The JSON of the weights and of the terms is what checkpoints and reports have always held.
@@ -383,7 +565,7 @@ mod tests {
         let err = serde_json::from_value::<RewardConfig>(tree).expect_err("missing");
         assert!(err.to_string().contains("contact_penalty"), "{err}");
 
-        let terms = RewardTerms([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
+        let terms = RewardTerms([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 0.0, 0.0, 0.0, 0.0]);
         let written = serde_json::to_string(&terms).expect("json");
         assert_eq!(
             written,

@@ -20,6 +20,10 @@ pub struct TrackFrame {
     pub contacts: [bool; 2],
     /// Origins of the links that carry a joint, and the root, in the root frame (m): the style metric.
     pub keypoints_root: Vec<Vector3<f64>>,
+    /// Hands and feet ([`end_effector_points`]) in the world (m).
+    pub end_effectors_world: Vec<[f64; 3]>,
+    /// The whole robot's centre of mass in the world (m).
+    pub com_world: [f64; 3],
 }
 
 /// A reference motion ready for simulation.
@@ -45,6 +49,32 @@ pub struct TrackInput<'a> {
 /// Model links whose origins are the style metric's keypoints: the root and every actuated joint's link.
 pub fn keypoint_links(robot: &Robot) -> Vec<usize> {
     std::iter::once(0).chain(robot.model.joints.iter().map(|j| j.link)).collect()
+}
+
+/// The retargeting points that stand for the human's hands and feet: DeepMimic's end effectors.
+pub const END_EFFECTOR_POINTS: [&str; 4] = ["LeftHand", "RightHand", "LeftFoot", "RightFoot"];
+
+/// The robot's end effectors as (link, point in the link frame), from its retargeting points (every robot
+/// config names all four, the retargeter needs them); a point the config lacks is left out.
+pub fn end_effector_points(robot: &Robot) -> Vec<(usize, Vector3<f64>)> {
+    END_EFFECTOR_POINTS
+        .iter()
+        .filter_map(|name| {
+            let point = robot.config.retarget.points.get(*name)?;
+            Some((robot.model.link_index(&point.link)?, Vector3::from(point.offset_m)))
+        })
+        .collect()
+}
+
+/// World positions of end-effector `points` for link poses `poses`.
+pub fn end_effectors_world(points: &[(usize, Vector3<f64>)], poses: &[Isometry3<f64>]) -> Vec<[f64; 3]> {
+    points
+        .iter()
+        .map(|(link, offset)| {
+            let p = poses[*link] * Point3::from(*offset);
+            [p.x, p.y, p.z]
+        })
+        .collect()
 }
 
 /// Keypoints of link poses `poses` in the frame of `root`.
@@ -77,6 +107,7 @@ impl Track {
             return Err(bad("per-frame arrays differ in length"));
         }
         let dof = robot.dof();
+        let effectors = end_effector_points(robot);
         let mut frames = Vec::with_capacity(n);
         let mut poses = Vec::new();
         for i in 0..n {
@@ -106,6 +137,8 @@ impl Track {
                 feet_world: [foot(robot.left_foot_link), foot(robot.right_foot_link)],
                 contacts: input.contacts[i],
                 keypoints_root: keypoints_in_root(robot, &root, &poses),
+                end_effectors_world: end_effectors_world(&effectors, &poses),
+                com_world: robot.model.center_of_mass(&poses).coords.into(),
             });
         }
         Ok(Self { robot: robot.name().to_string(), motion: motion.to_string(), dt_s, frames })
