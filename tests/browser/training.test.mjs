@@ -32,6 +32,14 @@ describe('training dashboard', () => {
     await page.selectOption('#job-budget-unit', unit);
     await page.fill('#job-budget', String(budget));
     await page.uncheck('#job-dr');
+    // the method: the DeepMimic baseline has no δ and starts every episode at a random frame; back to I-CTRL
+    assert.equal(await page.inputValue('#job-method'), 'ictrl');
+    await page.selectOption('#job-method', 'deepmimic');
+    assert.equal(await page.inputValue('#job-rsi'), '1');
+    assert.ok(await page.isDisabled('#job-delta-legs'), 'δ does not apply to DeepMimic');
+    await page.selectOption('#job-method', 'ictrl');
+    assert.equal(await page.inputValue('#job-rsi'), '0');
+    assert.ok(!(await page.isDisabled('#job-delta-legs')), 'δ applies to I-CTRL');
     // a δ of its own for the legs: the player must pick it up when it plays the checkpoint (client test)
     await page.fill('#job-delta-legs', '25');
     // training with reference noise: each episode draws σ from [0, 4°]
@@ -98,6 +106,7 @@ describe('training dashboard', () => {
     const listed = (await getJson('/api/checkpoints')).find((c) => c.id === job.checkpoint);
     assert.equal(listed?.robot, robot);
     assert.equal(listed?.observation, 'v2', 'a new run trains on the current observation');
+    assert.equal(listed?.method, 'ictrl', 'the form trained I-CTRL');
     const detail = await getJson(`/api/checkpoints/${job.checkpoint}`);
     assert.equal(detail.config?.env?.ref_noise_max_deg, 4, 'the form\'s reference noise reached the run');
     assert.ok(await page.locator(`#job-checkpoint option[value="${job.checkpoint}"]`).count() === 1, 'it can be evaluated');

@@ -88,7 +88,7 @@ export class Player extends EventTarget {
   /** Sets the δ controls to the δ the chosen checkpoint was trained with (an unbounded policy plays unbounded). */
   #applyPolicyDelta() {
     const d = this.checkpoints?.get(this.ui.policy.value)?.delta;
-    if (!d) return;
+    if (!d) { this.#syncDeltaSliders(); return; }
     const values = GROUPS.map((g) => d[`${g}_deg`]);
     this.unbounded.checked = values.every((v) => v == null);
     GROUPS.forEach((g, i) => {
@@ -325,12 +325,17 @@ export class Player extends EventTarget {
     });
   }
 
-  /** Sliders of groups the robot has, unless δ is unbounded. */
+  /** Sliders of groups the robot has, unless δ is unbounded or the policy outputs its PD targets itself (a
+   * DeepMimic baseline: no residual, so no δ). */
   #syncDeltaSliders() {
+    const targets = this.checkpoints?.get(this.ui.policy.value)?.method === 'deepmimic';
+    this.unbounded.disabled = targets;
+    this.unbounded.title = targets ? 'A DeepMimic policy outputs its PD targets: δ does not apply' : '';
     for (const g of GROUPS) {
       const empty = !(this.robot?.groups?.[g]?.length);
-      this.sliders[g].disabled = empty || this.unbounded.checked;
-      this.sliders[g].title = empty ? `${this.robot?.display_name ?? 'this robot'} has no ${g} joints` : '';
+      this.sliders[g].disabled = empty || targets || this.unbounded.checked;
+      this.sliders[g].title = empty ? `${this.robot?.display_name ?? 'this robot'} has no ${g} joints`
+        : targets ? 'A DeepMimic policy outputs its PD targets: δ does not apply' : '';
     }
   }
 
