@@ -82,7 +82,7 @@ fn solver_settings_change_what_stand_measures() {
 #[test]
 fn bad_solver_and_training_options_are_refused_with_a_message() {
     let kl_dir = std::env::temp_dir().join(format!("ictrl-cli-kl-{}", std::process::id())).display().to_string();
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 7] = [
         (&["stand", "--robot", "bruce", "--pgs-iterations", "0"], "--pgs-iterations must be between 1 and 64, got 0"),
         (&["stand", "--robot", "bruce", "--solver-iterations", "65"], "--solver-iterations must be between 1 and 64"),
         (&["bench", "env", "--robot", "bruce", "--solver-iterations", "0"], "--solver-iterations"),
@@ -97,6 +97,10 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
         (
             &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--ref-noise-deg", "100"],
             "noise must be between 0 and 90 degrees",
+        ),
+        (
+            &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--method", "amp"],
+            "unknown method 'amp': ictrl or deepmimic",
         ),
     ];
     for (args, expected) in cases {

@@ -10,9 +10,9 @@
 //! paper's δ), and 60k environment steps of PPO on that task (≈ 2 minutes here) do not change the return
 //! measurably: shrinking `σ` by ~20× is thousands of Adam steps away. See the crate report.
 //!
-//! Measured (seed 3, dev profile, ≈ 30 s on the loaded 2-core machine): mean episode return 1.205 → 1.381
-//! over 12 iterations of 1,024 episodes, rising almost every iteration, while the policy entropy fell
-//! 22.5 → 16.3 (first two vs last two iterations: +0.147). The test asserts +0.06.
+//! Measured (seed 3, dev profile, `cargo test -p ictrl-learn --test learning -- --nocapture` prints it): mean
+//! episode return 1.121 → 1.404 over 12 iterations of 1,024 episodes, rising every iteration, while the policy
+//! entropy fell 22.4 → 16.1 (first two vs last two iterations: +0.237). The test asserts +0.06.
 
 mod common;
 

@@ -206,9 +206,13 @@ pub fn term_index(name: &str) -> Option<usize> {
     TERMS.iter().position(|t| t.name == name)
 }
 
-/// Every term's reward for one step.
+/// Every term's reward for one step. A term at weight 0 is not measured (it gives 0 whatever its measure):
+/// an I-CTRL step computes none of DeepMimic's terms, a DeepMimic step none of I-CTRL's.
 pub fn score(config: &RewardConfig, scene: &StepScene) -> RewardTerms {
-    RewardTerms(std::array::from_fn(|i| config.weights[i].eval((TERMS[i].measure)(scene))))
+    RewardTerms(std::array::from_fn(|i| {
+        let weight = config.weights[i];
+        if weight.is_zero() { 0.0 } else { weight.eval((TERMS[i].measure)(scene)) }
+    }))
 }
 
 /// The reward of a step whose physics blew up: the termination penalty alone.
