@@ -99,8 +99,8 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
             "noise must be between 0 and 90 degrees",
         ),
         (
-            &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--method", "amp"],
-            "unknown method 'amp': ictrl or deepmimic",
+            &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--method", "gail"],
+            "unknown method 'gail': ictrl, deepmimic or amp",
         ),
     ];
     for (args, expected) in cases {

@@ -162,17 +162,37 @@ fn train_watch_play_record_evaluate() {
 /// reference), evaluated as a job in the same action mode.
 #[test]
 fn a_deepmimic_baseline_trains_plays_and_evaluates() {
-    let dir = temp_dir("deepmimic");
+    a_baseline_trains_plays_and_evaluates("deepmimic", "dm_pose");
+}
+
+/// The AMP baseline the same way: its task term is in the frames, the discriminator's figures and the style
+/// reward are in the job's metrics, and the checkpoint holds the discriminator.
+#[test]
+fn an_amp_baseline_trains_plays_and_evaluates() {
+    a_baseline_trains_plays_and_evaluates("amp", "root_follow");
+}
+
+fn a_baseline_trains_plays_and_evaluates(method: &str, term: &str) {
+    let dir = temp_dir(method);
     let s = Server::start(&["--checkpoints", dir.to_str().expect("utf-8")]);
-    let (code, created) = s.post("/api/jobs", &small_train("dm", json!({"steps": 256, "method": "deepmimic"})));
+    let (code, created) = s.post("/api/jobs", &small_train("dm", json!({"steps": 256, "method": method})));
     assert_eq!(code, 201, "{created}");
     let job = wait_until_ended(&s, created["id"].as_str().expect("id"));
     assert_eq!(job["state"], "done", "{job}");
-    assert!(job["metrics"]["reward/dm_pose"].as_f64().is_some_and(|v| v > 0.0), "DeepMimic's terms are logged: {job}");
+    let metric = |name: &str| job["metrics"][name].as_f64();
+    assert!(metric(&format!("reward/{term}")).is_some_and(|v| v > 0.0), "the method's terms are logged: {job}");
     assert_eq!(job["metrics"]["reward/joint"], 0.0, "I-CTRL's terms are unused: {job}");
+    if method == "amp" {
+        assert!(metric("reward/amp_style").is_some_and(|v| (0.0..=1.0).contains(&v)), "{job}");
+        assert!(metric("amp/loss").is_some_and(f64::is_finite) && metric("amp/d_reference").is_some(), "{job}");
+        let latest: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("dm/latest.json")).expect("latest")).expect("json");
+        let ckpt = dir.join("dm").join(latest["checkpoint"].as_str().expect("name"));
+        assert!(ckpt.join("discriminator.bpk").is_file() && ckpt.join("discriminator-optimizer.bpk").is_file());
+    }
     let (_, list) = s.get("/api/checkpoints");
     let entry = list.as_array().expect("list").iter().find(|c| c["id"] == "dm").cloned().expect("dm listed");
-    assert_eq!(entry["method"], "deepmimic", "{entry}");
+    assert_eq!(entry["method"], method, "{entry}");
     let (_, detail) = s.get("/api/checkpoints/dm");
     assert_eq!(detail["policy"]["action"], "targets", "{detail}");
     assert_eq!(detail["config"]["aps"]["rsi_fraction"], 1.0, "reference state initialisation");
@@ -189,7 +209,7 @@ fn a_deepmimic_baseline_trains_plays_and_evaluates() {
         schema::assert_matches(&doc, schema::component(&doc, "StreamMessage"), &m, "a rollout stream message");
         match m["type"].as_str() {
             Some("frame") => {
-                assert!(m["reward_terms"]["dm_pose"].as_f64().is_some_and(|v| v > 0.0), "{m}");
+                assert!(m["reward_terms"][term].as_f64().is_some_and(|v| v > 0.0), "{m}");
                 for r in m["q_des_minus_q_ref"].as_array().expect("residual") {
                     largest = largest.max(r.as_f64().expect("f64").abs());
                 }

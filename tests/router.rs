@@ -221,9 +221,9 @@ fn every_answer_matches_the_schema_the_openapi_document_declares_for_it() {
         jobs.push(created["id"].as_str().expect("id").to_string());
     }
     expect("POST", "/api/jobs", post("/api/jobs", &json!({"kind": "train", "robot": "bruce", "epochs": 3})), 400);
-    let unknown_method = json!({"kind": "train", "robot": "bruce", "motions": ["cmu_07_01"], "steps": 64, "method": "amp"});
+    let unknown_method = json!({"kind": "train", "robot": "bruce", "motions": ["cmu_07_01"], "steps": 64, "method": "gail"});
     let refused = expect("POST", "/api/jobs", post("/api/jobs", &unknown_method), 400);
-    assert!(refused["detail"].as_str().is_some_and(|d| d.contains("amp")), "the error names the method: {refused}");
+    assert!(refused["detail"].as_str().is_some_and(|d| d.contains("gail")), "the error names the method: {refused}");
     expect("POST", "/api/jobs", post("/api/jobs", &json!({"kind": "eval", "checkpoint": "nothing", "motions": "all"})), 404);
     expect("POST", "/api/jobs", post("/api/jobs", &train), 409);
     for id in &jobs {

@@ -9,6 +9,8 @@
 //!     agent.bpk              burn record (burnpack) of the actor and the critic
 //!     optimizer.bpk          burn's optimizer record of the Adam state (`AdamConfig::init().load` reads it)
 //!     state.json             TrainState: counters, normalisers, reward scaler, APS, random streams
+//!     discriminator.bpk      AMP runs only: the discriminator (burn record) and its Adam state
+//!     discriminator-optimizer.bpk
 //!     policy/                the inference export (a few MB): what `CheckpointPolicy::load` reads
 //!         config.json        PolicyConfig: robot, joints, actor network config, δ, motions
 //!         actor.bpk          burn record of the actor only
@@ -31,8 +33,9 @@ use ictrl_sim::env::{ActionMode, Delta, ObsVersion, RewardConfig};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
+use crate::amp::AmpState;
 use crate::aps::ApsState;
-use crate::config::TrainConfig;
+use crate::config::{Method, TrainConfig};
 use crate::error::{LearnError, Result, require_file};
 use crate::fused::FusedAgent;
 use crate::networks::{ActorConfig, CriticConfig};
@@ -80,6 +83,9 @@ pub struct TrainState {
     /// The current learning rate when it adapts to the KL ([`crate::PpoConfig::desired_kl`]).
     #[serde(default)]
     pub adaptive_lr: Option<f64>,
+    /// The AMP discriminator's random stream and step count (AMP runs only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amp: Option<AmpState>,
 }
 
 /// `policy/config.json`: what an inference user needs to know about a policy.
@@ -113,6 +119,17 @@ pub struct PolicyConfig {
     /// evaluations report that reward.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rewards: Option<RewardConfig>,
+    /// The method that trained it, for every method but I-CTRL (absent: I-CTRL, or for a policy written
+    /// before the field existed, the method of its action mode).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<Method>,
+}
+
+impl PolicyConfig {
+    /// The method that trained the policy.
+    pub fn method(&self) -> Method {
+        self.method.unwrap_or(Method::of(self.action))
+    }
 }
 
 /// Writes a complete checkpoint of iteration `state.iteration` into `run_dir` and makes it the latest.
@@ -137,6 +154,9 @@ pub fn save(
     ppo.agent.save_optimizer(&opt_path)?;
     sync_file(&opt_path)?;
     write_json(&stage.join(STATE_FILE), state)?;
+    if let Some(amp) = &ppo.amp {
+        amp.save(&stage)?;
+    }
 
     let policy = PolicyConfig {
         format: CHECKPOINT_FORMAT,
@@ -152,6 +172,7 @@ pub fn save(
         observation: config.env.observation,
         action: config.env.action,
         rewards: (config.env.rewards != RewardConfig::default()).then_some(config.env.rewards),
+        method: Some(config.method()).filter(|m| *m != Method::Ictrl),
     };
     write_json(&policy_dir.join(CONFIG_FILE), &policy)?;
     save_record(agent.actor.into_record(), &policy_dir.join(ACTOR_FILE))?;
@@ -312,9 +333,17 @@ pub(crate) fn save_record(record: ModuleRecord, path: &Path) -> Result<()> {
     sync_file(path)
 }
 
+/// Reads a burn record into memory (burn's own `load` reads a file's tensors lazily, when they are first
+/// used: a checkpoint directory pruned in between would lose them).
 pub(crate) fn load_record(path: &Path) -> Result<ModuleRecord> {
+    ModuleRecord::from_bytes(read_bytes(path)?).map_err(|e| LearnError::corrupt(path, e))
+}
+
+/// A file's bytes, for burn's readers.
+pub(crate) fn read_bytes(path: &Path) -> Result<burn::tensor::Bytes> {
     require_file(path)?;
-    ModuleRecord::load(path).map_err(|e| LearnError::corrupt(path, e))
+    let bytes = fs::read(path).map_err(LearnError::io(format!("reading {}", path.display())))?;
+    Ok(burn::tensor::Bytes::from_bytes_vec(bytes))
 }
 
 pub(crate) fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
@@ -344,7 +373,7 @@ pub(crate) fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<
     Ok(())
 }
 
-fn sync_file(path: &Path) -> Result<()> {
+pub(crate) fn sync_file(path: &Path) -> Result<()> {
     File::open(path).and_then(|f| f.sync_all()).map_err(LearnError::io(format!("syncing {}", path.display())))
 }
 

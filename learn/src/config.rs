@@ -27,6 +27,7 @@ use burn::prelude::*;
 use ictrl_sim::env::{ActionMode, Delta, EnvConfig, Randomization, RewardConfig, TerrainKind};
 use serde::{Deserialize, Serialize};
 
+use crate::amp::AmpConfig;
 use crate::aps::ApsConfig;
 use crate::error::{LearnError, Result};
 use crate::networks::{ActorConfig, CriticConfig};
@@ -295,6 +296,9 @@ pub struct TrainConfig {
     /// Complete checkpoints kept in the run directory (default 2, at least 1).
     #[serde(default = "default_keep")]
     pub keep_checkpoints: usize,
+    /// The AMP baseline's discriminator; absent in every other run ([`Method::Amp`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amp: Option<AmpConfig>,
     /// Data directory with the robots (default: `DataDir::resolve(None)`). Not part of what the run means.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub data_dir: Option<PathBuf>,
@@ -326,8 +330,14 @@ impl TrainConfig {
             budget: Budget::default(),
             checkpoint_every: default_checkpoint_every(),
             keep_checkpoints: default_keep(),
+            amp: None,
             data_dir: None,
         }
+    }
+
+    /// What the run trains: AMP when it has a discriminator, else the method of its action mode.
+    pub fn method(&self) -> Method {
+        if self.amp.is_some() { Method::Amp } else { Method::of(self.env.action) }
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -339,6 +349,12 @@ impl TrainConfig {
         self.network.validate()?;
         self.aps.validate()?;
         self.budget.validate()?;
+        if let Some(amp) = &self.amp {
+            amp.validate()?;
+            if self.env.action != ActionMode::Targets {
+                return Err(LearnError::Invalid("an AMP run's policy outputs PD targets (env.action \"targets\")".into()));
+            }
+        }
         if self.checkpoint_every == 0 {
             return Err(LearnError::Invalid("checkpoint_every must be at least 1".into()));
         }
@@ -441,6 +457,11 @@ pub enum Method {
     /// initialisation (every episode starts at a random frame unless `rsi` says otherwise) and early
     /// termination on a fall. δ does not apply.
     Deepmimic,
+    /// AMP (Peng et al. 2021): PD-target actions as DeepMimic, a discriminator of reference and policy
+    /// transitions trained beside PPO ([`crate::amp`]) whose style reward is mixed half and half with a task
+    /// reward that follows the reference root ([`RewardConfig::amp`]); reference state initialisation and
+    /// early termination as DeepMimic.
+    Amp,
 }
 
 impl Method {
@@ -448,10 +469,12 @@ impl Method {
         match self {
             Method::Ictrl => "ictrl",
             Method::Deepmimic => "deepmimic",
+            Method::Amp => "amp",
         }
     }
 
-    /// The method whose policies act in `action` mode.
+    /// The method whose policies act in `action` mode, when nothing else is known (a policy written before
+    /// policies recorded their method; AMP's act in the same mode as DeepMimic's).
     pub fn of(action: ActionMode) -> Self {
         match action {
             ActionMode::Residual => Method::Ictrl,
@@ -543,6 +566,13 @@ impl TrainOptions {
                 config.env.action = ActionMode::Targets;
                 config.env.rewards = RewardConfig::deepmimic();
                 config.env.delta = Delta::UNBOUNDED;
+                1.0
+            }
+            Method::Amp => {
+                config.env.action = ActionMode::Targets;
+                config.env.rewards = RewardConfig::amp();
+                config.env.delta = Delta::UNBOUNDED;
+                config.amp = Some(AmpConfig::default());
                 1.0
             }
         };
@@ -656,6 +686,19 @@ mod tests {
         assert_eq!(Method::of(deepmimic.env.action), Method::Deepmimic);
         let kept = resolve(options(), Some(&deepmimic)).expect("resumed without --method");
         assert_eq!((Method::of(kept.env.action), kept.env.rewards), (Method::Deepmimic, RewardConfig::deepmimic()));
+        let amp = resolve(TrainOptions { method: Method::Amp, ..options() }, None).expect("amp");
+        assert_eq!((amp.method(), amp.env.action, amp.env.rewards), (Method::Amp, ActionMode::Targets, RewardConfig::amp()));
+        assert_eq!((amp.amp.clone(), amp.aps.rsi_fraction), (Some(AmpConfig::default()), 1.0));
+        let kept = resolve(options(), Some(&amp)).expect("resumed without --method");
+        assert_eq!(kept.method(), Method::Amp, "a resumed AMP run keeps its discriminator");
+        let back: TrainConfig = serde_json::from_str(&serde_json::to_string(&amp).expect("json")).expect("read back");
+        assert_eq!(back, amp);
+        let mut bad = amp.clone();
+        bad.amp = Some(AmpConfig { replay_size: 1, ..AmpConfig::default() });
+        assert!(bad.validate().expect_err("replay").to_string().contains("replay_size"));
+        bad.amp = Some(AmpConfig { learning_rate: f64::NAN, ..AmpConfig::default() });
+        assert!(bad.validate().expect_err("nan").to_string().contains("learning_rate"));
+        assert_eq!(resolve(options(), None).expect("ictrl").method(), Method::Ictrl);
         let read: TrainOptions = serde_json::from_str(r#"{"robot": "g1", "minutes": 5, "rsi": 0.5}"#).expect("json");
         assert_eq!((read.robot.as_str(), read.minutes, read.rsi, read.dr, read.seed), ("g1", Some(5.0), Some(0.5), true, 1));
         let err = serde_json::from_str::<TrainOptions>(r#"{"robot": "g1", "rsi_fraction": 0.5}"#).expect_err("unknown");

@@ -5,6 +5,7 @@
 //! |---|---|
 //! | `networks.rs` | [`Actor`] (Gaussian policy over the raw action `u`), [`Critic`] (privileged value), [`Agent`], their configs |
 //! | `normalizer.rs` | running observation normalisation and reward scaling |
+//! | `amp.rs` | the AMP baseline's discriminator: features, loss with gradient penalty, style reward, replay |
 //! | `aps.rs` | the Automatic Priority Scheduler, paper Algorithm 1 |
 //! | `buffer.rs` | the rollout buffer and GAE |
 //! | `rollout.rs` | [`RolloutEnv`], and [`TrainEnvs`]: the vectorised environments with auto-reset driven by the APS |
@@ -30,6 +31,7 @@
 //! The networks are burn modules (definition, initialisation, checkpoint records); training and inference
 //! run them through [`fused`], which converts at checkpoint boundaries.
 
+pub mod amp;
 pub mod aps;
 pub mod bench;
 pub mod buffer;
@@ -47,6 +49,7 @@ pub mod rng;
 pub mod rollout;
 pub mod trainer;
 
+pub use amp::{Amp, AmpConfig, AmpStats, Discriminator};
 pub use aps::{Aps, ApsConfig, ApsState, ClipEnd, MotionPriority};
 pub use bench::{BENCH_BATCH, PolicyBench, TrainBench, bench_policy, bench_policy_with, bench_train};
 pub use checkpoint::{CheckpointInfo, LoadedCheckpoint, PolicyConfig, TrainState};

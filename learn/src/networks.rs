@@ -252,7 +252,7 @@ pub(crate) fn to_vec<const D: usize>(t: Tensor<D>) -> crate::Result<Vec<f32>> {
 
 /// A linear layer with (semi-)orthogonal weights times `gain` and zero bias (PyTorch `orthogonal_` on the
 /// `[out, in]` matrix, stored in burn's `[in, out]` layout).
-fn orthogonal_linear(d_in: usize, d_out: usize, gain: f64, rng: &mut ChaCha8Rng, device: &Device) -> Linear {
+pub(crate) fn orthogonal_linear(d_in: usize, d_out: usize, gain: f64, rng: &mut ChaCha8Rng, device: &Device) -> Linear {
     let w_out_in = orthogonal(d_out, d_in, rng); // row-major [out][in]
     let mut w = vec![0.0f32; d_in * d_out]; // row-major [in][out]
     for o in 0..d_out {

@@ -20,6 +20,7 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::amp::{Amp, AmpStats};
 use crate::buffer::{Minibatch, RolloutBuffer};
 use crate::config::PpoConfig;
 use crate::error::{LearnError, Result};
@@ -43,6 +44,9 @@ pub struct Ppo {
     pub action_rng: ChaCha8Rng,
     /// Shuffles the minibatches.
     pub minibatch_rng: ChaCha8Rng,
+    /// The AMP baseline's discriminator: its style reward joins every step's reward, and it trains after
+    /// every update ([`crate::amp`]).
+    pub amp: Option<Amp>,
     buffer: RolloutBuffer,
 }
 
@@ -71,6 +75,8 @@ pub struct UpdateStats {
     pub grad_norm: f64,
     pub epochs: usize,
     pub minibatches: usize,
+    /// The discriminator's update and the style rewards of the rollout, in an AMP run.
+    pub amp: Option<AmpStats>,
 }
 
 /// What one iteration did.
@@ -79,7 +85,7 @@ pub struct IterationStats {
     /// Environment steps collected (`num_envs × num_steps`).
     pub env_steps: usize,
     pub finished: Vec<EpisodeRecord>,
-    /// Mean raw reward per environment step.
+    /// Mean raw reward per environment step (in an AMP run, with the weighted style reward).
     pub reward_mean: f64,
     /// Mean of every reward term per environment step.
     pub reward_terms: RewardTerms,
@@ -146,6 +152,7 @@ impl Ppo {
             reward_scaler: RewardScaler::new(config.num_envs, config.gamma, config.reward_clip),
             action_rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, stream::ACTIONS, 0)),
             minibatch_rng: ChaCha8Rng::seed_from_u64(derive_seed(seed, stream::MINIBATCHES, 0)),
+            amp: None,
             buffer: RolloutBuffer::new(
                 config.num_steps,
                 config.num_envs,
@@ -225,8 +232,18 @@ impl Ppo {
             }
 
             let te = Instant::now();
-            let batch = envs.step(&actions)?;
+            let mut batch = envs.step(&actions)?;
             stats.env_s += te.elapsed().as_secs_f64();
+            if let Some(amp) = &mut self.amp {
+                let transitions = batch.amp_transitions.as_deref().ok_or_else(|| {
+                    LearnError::Invalid("AMP training needs environments that report their transitions".into())
+                })?;
+                let ti = Instant::now();
+                let style = amp.reward(transitions)?;
+                stats.inference_s += ti.elapsed().as_secs_f64();
+                let w = amp.config.style_weight;
+                batch.rewards.iter_mut().zip(style).for_each(|(r, s)| *r += w * s);
+            }
             reward_sum += batch.rewards.iter().sum::<f64>();
             terms.add(&batch.terms);
             let mut rewards: Vec<f64> = if self.config.norm_reward {
@@ -313,6 +330,11 @@ impl Ppo {
             *v /= m;
         }
         s.explained_variance = self.buffer.explained_variance();
+        if let Some(amp) = &mut self.amp
+            && !cancelled
+        {
+            s.amp = Some(amp.update());
+        }
         Ok((s, cancelled))
     }
 
@@ -537,6 +559,7 @@ mod tests {
                 finished,
                 rewards,
                 terms: RewardTerms::default(),
+                amp_transitions: None,
             })
         }
     }

@@ -16,6 +16,8 @@ pub mod stream {
     pub const MINIBATCHES: u64 = 5;
     pub const EPISODES: u64 = 6;
     pub const EVAL: u64 = 7;
+    pub const AMP_INIT: u64 = 8;
+    pub const AMP: u64 = 9;
 }
 
 /// SplitMix64 finaliser: a well-mixed 64-bit hash.

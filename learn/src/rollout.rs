@@ -55,6 +55,10 @@ pub struct StepBatch {
     pub finished: Vec<EpisodeRecord>,
     /// Sum of the reward terms over the environments.
     pub terms: RewardTerms,
+    /// With AMP features on ([`TrainEnvs::enable_amp_features`]): each environment's transition as AMP's
+    /// discriminator sees it, `[num_envs, 2 × features]` row-major, the state before the step then the state
+    /// after it (the state the episode ended in, for an episode that ended).
+    pub amp_transitions: Option<Vec<f32>>,
 }
 
 /// What PPO collects rollouts from: vectorised environments that reset themselves. [`TrainEnvs`] is the
@@ -86,6 +90,9 @@ pub struct TrainEnvs {
     dof: usize,
     run_seed: u64,
     episodes_started: u64,
+    /// With AMP features on: every environment's current state features, `[num_envs, amp_dim]`.
+    amp_current: Option<Vec<f32>>,
+    amp_dim: usize,
 }
 
 impl TrainEnvs {
@@ -135,10 +142,26 @@ impl TrainEnvs {
             dof,
             run_seed,
             episodes_started,
+            amp_current: None,
+            amp_dim: 0,
         };
         let all: Vec<usize> = (0..num_envs).collect();
         me.reset_envs(&all)?;
         Ok(me)
+    }
+
+    /// Makes every step report its transitions as AMP's discriminator sees them
+    /// ([`StepBatch::amp_transitions`]). Returns the length of one state's features.
+    pub fn enable_amp_features(&mut self) -> usize {
+        let current = self.current_amp_features();
+        self.amp_dim = current.len() / self.num_envs();
+        self.amp_current = Some(current);
+        self.amp_dim
+    }
+
+    fn current_amp_features(&self) -> Vec<f32> {
+        // Every environment has been reset by `new`, so each has a state.
+        self.envs.envs.iter().flat_map(|env| env.amp_features().unwrap_or_default()).collect()
     }
 
     pub fn aps(&self) -> &Aps {
@@ -204,6 +227,23 @@ impl TrainEnvs {
                 }
             }
             to_reset.push(e);
+        }
+        if let Some(current) = self.amp_current.take() {
+            let (d, next) = (self.amp_dim, self.current_amp_features());
+            let mut transitions = Vec::with_capacity(2 * current.len());
+            for e in 0..n {
+                transitions.extend_from_slice(&current[e * d..(e + 1) * d]);
+                transitions.extend_from_slice(&next[e * d..(e + 1) * d]);
+            }
+            batch.amp_transitions = Some(transitions);
+            self.reset_envs(&to_reset)?;
+            let mut current = next;
+            for &e in &to_reset {
+                let fresh = self.envs.envs[e].amp_features().unwrap_or_default();
+                current[e * d..(e + 1) * d].copy_from_slice(&fresh);
+            }
+            self.amp_current = Some(current);
+            return Ok(batch);
         }
         self.reset_envs(&to_reset)?;
         Ok(batch)

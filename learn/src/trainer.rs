@@ -34,6 +34,7 @@ use ictrl_sim::env::{ObsLayout, Track};
 use ictrl_sim::physics::RobotTemplate;
 use serde::{Deserialize, Serialize};
 
+use crate::amp::Amp;
 use crate::aps::{Aps, MotionPriority};
 use crate::checkpoint::{self, CHECKPOINT_FORMAT, TrainState};
 use crate::config::TrainConfig;
@@ -58,7 +59,9 @@ pub struct IterationLog {
     /// `train/success_rate` (over episodes finished in the iteration), `train/episodes`,
     /// `aps/completions`, `aps/mean_priority`, `aps/mean_start_frac`, `perf/rollout_s` (of which `perf/env_s` and `perf/inference_s`), `perf/learner_s`,
     /// `perf/learner_ms_per_minibatch`,
-    /// `perf/iteration_SPS`.
+    /// `perf/iteration_SPS`; in an AMP run also `amp/loss`, `amp/grad_penalty`, `amp/d_reference`,
+    /// `amp/d_policy` (the discriminator's update) and `reward/amp_style` (the mean style reward per step,
+    /// before its weight; `reward/total` includes it weighted, `charts/episodic_return` is the task reward).
     pub metrics: BTreeMap<String, f64>,
     /// The scheduler's state (`[{motion, frames, N, P, S}]`).
     pub aps: Vec<MotionPriority>,
@@ -149,7 +152,7 @@ pub fn train_with(
         return Err(LearnError::Invalid(format!("cannot resume: {} holds no checkpoint", out_dir.display())));
     }
     let resume = resume && existing.is_some();
-    let (run_config, mut ppo, aps, mut state) = if resume {
+    let (run_config, mut ppo, aps, mut state, resumed_from) = if resume {
         let ckpt = checkpoint::load(out_dir)?;
         let saved = &ckpt.config;
         if saved.robot != config.robot {
@@ -175,7 +178,7 @@ pub fn train_with(
         let mut aps = Aps::from_state(ckpt.state.aps.clone(), &motions)?;
         aps.set_rsi_fraction(run_config.aps.rsi_fraction)?;
         metrics::truncate(out_dir, ckpt.state.iteration)?;
-        (run_config, ppo, aps, ckpt.state)
+        (run_config, ppo, aps, ckpt.state, Some(ckpt.dir))
     } else {
         if existing.is_some() {
             return Err(LearnError::Invalid(format!(
@@ -204,9 +207,21 @@ pub fn train_with(
             learner: ppo.state(),
             aps: aps.state(),
             adaptive_lr: None,
+            amp: None,
         };
-        (run_config, ppo, aps, state)
+        (run_config, ppo, aps, state, None)
     };
+    if let Some(amp_config) = &run_config.amp {
+        let mut amp = Amp::new(amp_config, &tracks, run_config.seed)?;
+        if let Some(dir) = &resumed_from {
+            let saved = state.amp.as_ref().ok_or_else(|| LearnError::CorruptCheckpoint {
+                path: dir.join(checkpoint::STATE_FILE),
+                detail: "an AMP run's state has no discriminator state (\"amp\")".into(),
+            })?;
+            amp.restore(dir, saved)?;
+        }
+        ppo.amp = Some(amp);
+    }
     // The physics the run trains in, recorded in its config and its policies: the robot's settings unless the
     // config (or the run being resumed) names others.
     let mut run_config = run_config;
@@ -224,6 +239,15 @@ pub fn train_with(
         state.episodes_started,
         env_motions,
     )?;
+    if let Some(amp) = &ppo.amp {
+        let dim = envs.enable_amp_features();
+        if dim != amp.feature_dim {
+            return Err(LearnError::Invalid(format!(
+                "amp: the robot's state has {dim} features, the reference's {}",
+                amp.feature_dim
+            )));
+        }
+    }
 
     let start = Instant::now();
     let elapsed_before = state.elapsed_s;
@@ -326,6 +350,7 @@ fn save(
     state.env_motions = envs.env_motions();
     state.learner = ppo.state();
     state.aps = envs.aps().state();
+    state.amp = ppo.amp.as_ref().map(Amp::state);
     checkpoint::save(out_dir, config, ppo, state, joints.to_vec())
 }
 
@@ -364,6 +389,13 @@ fn iteration_log(
     put("losses/explained_variance", u.explained_variance);
     put("losses/grad_norm", u.grad_norm);
     put("losses/epochs", u.epochs as f64);
+    if let Some(a) = &u.amp {
+        put("amp/loss", a.loss);
+        put("amp/grad_penalty", a.grad_penalty);
+        put("amp/d_reference", a.d_reference);
+        put("amp/d_policy", a.d_policy);
+        put("reward/amp_style", a.style_reward);
+    }
     for (name, v) in stats.reward_terms.written() {
         put(&format!("reward/{name}"), v);
     }

@@ -45,6 +45,7 @@ fn a_restored_learner_continues_bit_exactly() {
         learner: ppo.state(),
         aps: envs.aps().state(),
         adaptive_lr: Some(2e-4),
+        amp: None,
     };
     let out = tmpdir("roundtrip");
     let joints: Vec<String> = bruce.model.joints.iter().map(|j| j.name.clone()).collect();

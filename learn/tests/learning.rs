@@ -19,8 +19,14 @@ mod common;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use common::{robot, standing, tmpdir};
-use ictrl_learn::{Budget, Method, NetworkConfig, TrainConfig, read_metrics, train};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use common::{robot, standing, template, tmpdir};
+use ictrl_learn::{
+    Amp, AmpConfig, Aps, Budget, Method, NetworkConfig, Ppo, RolloutEnv, StepBatch, TrainConfig, TrainEnvs, read_metrics,
+    train,
+};
 use ictrl_sim::env::{ActionMode, Randomization, RewardConfig};
 
 /// What the DeepMimic bandit must gain: measured 0.170 → 0.226 over the 12 iterations (margin 0.049,
@@ -86,4 +92,124 @@ fn ppo_improves_deepmimic_s_objective_with_target_actions() {
     assert!(margin(&ret) > MARGIN_DEEPMIMIC, "return should rise clearly: {ret:?}");
     assert!(entropy[entropy.len() - 1] < entropy[0] - 1.0, "exploration noise should shrink: {entropy:?}");
     assert!(metrics.iter().all(|m| m.contains_key("reward/dm_pose") && m["reward/joint"] == 0.0), "{metrics:?}");
+}
+
+/// The environments of a run, recording every step's AMP transitions.
+struct Recording {
+    envs: TrainEnvs,
+    steps: Vec<Vec<f32>>,
+    actions: Vec<f32>,
+}
+
+impl RolloutEnv for Recording {
+    fn num_envs(&self) -> usize {
+        self.envs.num_envs()
+    }
+    fn actor_dim(&self) -> usize {
+        self.envs.actor_dim()
+    }
+    fn critic_dim(&self) -> usize {
+        self.envs.critic_dim()
+    }
+    fn dof(&self) -> usize {
+        self.envs.dof()
+    }
+    fn actor_obs(&self) -> &[f32] {
+        self.envs.actor_obs()
+    }
+    fn critic_obs(&self) -> &[f32] {
+        self.envs.critic_obs()
+    }
+    fn step(&mut self, actions: &[f32]) -> ictrl_learn::Result<StepBatch> {
+        self.actions.extend_from_slice(actions);
+        let batch = self.envs.step(actions)?;
+        self.steps.push(batch.amp_transitions.clone().expect("AMP transitions"));
+        Ok(batch)
+    }
+}
+
+/// The one-step bandit with AMP's reward (half the root-following task, half the discriminator's style
+/// reward) where the reference is a behaviour the policy can learn: the reference transitions are what the
+/// environment does under raw actions `u = 0.5 + 0.135·ε` on every joint (a bias the initial policy, whose
+/// mean is ≈ 0 with the same σ, does not have). Returns the mean style reward that the run's final
+/// discriminator gives the first iteration's transitions and the last iteration's, and the mean raw action of
+/// the first and the last iteration.
+fn amp_bandit(style_weight: f64) -> ([f64; 2], [f64; 2]) {
+    let bruce = robot("bruce");
+    let mut config = TrainConfig::new("bruce");
+    config.seed = 3;
+    config.env.randomization = Randomization::OFF;
+    config.env.rewards = RewardConfig::amp();
+    // The project's initial σ (e^−2), a small network.
+    config.network = NetworkConfig::new().with_hidden_size(64).with_hidden_layers(2);
+    config.ppo.num_envs = 32;
+    config.ppo.num_steps = 32;
+    config.ppo.learning_rate = 1e-2;
+    config.ppo.gamma = 0.0;
+    config.ppo.gae_lambda = 0.0;
+    config.ppo.norm_reward = false;
+    let amp_config = AmpConfig {
+        learning_rate: 1e-3,
+        minibatch_size: 256,
+        updates_per_iteration: 8,
+        replay_size: 4096,
+        style_weight,
+        ..AmpConfig::default()
+    };
+    let tracks = vec![standing(&bruce, 2, "one-step")];
+    let envs = |seed| {
+        let aps = Aps::new(&[("one-step".to_string(), 2)], config.aps.clone(), 1).expect("aps");
+        let mut envs = TrainEnvs::new(template("bruce"), &config.env, tracks.clone(), aps, 32, seed, 0, None).expect("envs");
+        let dim = envs.enable_amp_features();
+        (envs, dim)
+    };
+    let (mut demo, dim) = envs(config.seed + 1);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut reference = Vec::new();
+    for _ in 0..16 {
+        let actions: Vec<f32> = (0..32 * bruce.dof()).map(|_| 0.5 + 0.135 * Distribution::<f32>::sample(&StandardNormal, &mut rng)).collect();
+        reference.extend(demo.step(&actions).expect("step").amp_transitions.expect("transitions"));
+    }
+    let mut envs = Recording { envs: envs(config.seed).0, steps: Vec::new(), actions: Vec::new() };
+    let (da, dc) = (envs.actor_dim(), envs.critic_dim());
+    let mut ppo =
+        Ppo::new(config.ppo.clone(), &config.actor_config(da, bruce.dof()), &config.critic_config(dc), 3).expect("ppo");
+    ppo.amp = Some(Amp::with_reference(&amp_config, &reference, dim, 3).expect("amp"));
+    let cancel = AtomicBool::new(false);
+    let (mut per_iteration, mut actions) = (Vec::new(), Vec::new());
+    for _ in 0..12 {
+        envs.steps.clear();
+        envs.actions.clear();
+        let stats = ppo.iterate(&mut envs, config.ppo.learning_rate, &cancel).expect("iterate").expect("not cancelled");
+        let a = stats.update.amp.expect("the discriminator trained");
+        assert!(a.d_reference > a.d_policy && a.loss.is_finite(), "{a:?}");
+        per_iteration.push(envs.steps.concat());
+        actions.push(envs.actions.iter().map(|&u| f64::from(u)).sum::<f64>() / envs.actions.len() as f64);
+    }
+    let amp = ppo.amp.as_ref().expect("amp");
+    let style = |t: &[f32]| {
+        let d = amp.discriminate(t).expect("d");
+        d.iter().map(|&x| f64::from(ictrl_learn::amp::style_reward(x))).sum::<f64>() / d.len() as f64
+    };
+    ([style(&per_iteration[0]), style(&per_iteration[11])], [actions[0], actions[11]])
+}
+
+/// PPO on AMP's reward makes the policy's transitions look like the reference's to the discriminator trained
+/// beside it, and does so because of the style reward: the same run with the style reward at weight 0 (the
+/// discriminator trained all the same) does not. Measured (seed 3, `cargo test -p ictrl-learn --test learning
+/// amp -- --nocapture` prints it), first → last of 12 iterations: style reward under the final discriminator
+/// 0.014 → 0.619 and mean raw action 0.000 → 0.312 (the reference's 0.5); without the style reward 0.042 →
+/// 0.014 and 0.000 → 0.006. About half the margins are asserted.
+#[test]
+fn ppo_with_amp_s_style_reward_makes_the_policy_look_like_the_reference() {
+    let (style, action) = amp_bandit(0.5);
+    let (control, control_action) = amp_bandit(0.0);
+    eprintln!(
+        "first → last iteration: style reward under the final discriminator, mean raw action: AMP {:.3} → {:.3}, \
+         {:.3} → {:.3}; without the style reward {:.3} → {:.3}, {:.3} → {:.3}",
+        style[0], style[1], action[0], action[1], control[0], control[1], control_action[0], control_action[1]
+    );
+    assert!(style[1] > style[0] + 0.3, "the policy should come to look like the reference: {style:?}");
+    assert!(action[1] > 0.15, "the policy should move towards the reference's actions: {action:?}");
+    assert!(control[1] < 0.2 && control_action[1].abs() < 0.1, "without the style reward it should not: {control:?} {control_action:?}");
 }

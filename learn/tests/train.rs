@@ -306,3 +306,44 @@ fn the_same_seed_gives_an_identical_run() {
     assert!(a.0 == b.0, "every metric identical to the bit");
     assert!(a.1 == b.1, "identical weights");
 }
+
+/// An AMP run keeps its discriminator across calls: each checkpoint holds it, its optimizer and its stream;
+/// a resumed run continues with them; one whose discriminator file is gone is refused with the file named.
+#[test]
+fn an_amp_run_resumes_with_its_discriminator() {
+    let bruce = robot("bruce");
+    let tracks = || vec![standing(&bruce, 40, "short")];
+    let out = tmpdir("amp-resume");
+    let mut config = quick_config("bruce", 2);
+    config.env.action = ictrl_sim::env::ActionMode::Targets;
+    config.env.rewards = ictrl_sim::env::RewardConfig::amp();
+    config.amp = Some(ictrl_learn::AmpConfig { minibatch_size: 64, replay_size: 256, ..Default::default() });
+    let first = train(config.clone(), tracks(), &out, false, no_cancel(), |_| {}).expect("first call");
+    assert_eq!(first.iterations, 2);
+    let saved = checkpoint::load(&out).expect("checkpoint");
+    assert_eq!(saved.config.method(), ictrl_learn::Method::Amp);
+    let amp_state = saved.state.amp.clone().expect("the discriminator's state");
+    assert_eq!(amp_state.updates, 2 * 4, "four minibatches per iteration");
+    for file in ["discriminator.bpk", "discriminator-optimizer.bpk"] {
+        assert!(saved.dir.join(file).is_file(), "{file}");
+    }
+    let policy = CheckpointPolicy::load(&saved.dir.join("policy")).expect("policy");
+    assert_eq!(policy.config().method(), ictrl_learn::Method::Amp);
+
+    let mut logs = Vec::new();
+    config.budget = Budget::steps(3 * 128);
+    train(config.clone(), tracks(), &out, true, no_cancel(), |l| logs.push(l.clone())).expect("resume");
+    assert_eq!(logs.len(), 1);
+    let m = &logs[0].metrics;
+    for key in ["amp/loss", "amp/grad_penalty", "amp/d_reference", "amp/d_policy", "reward/amp_style", "reward/root_follow"] {
+        assert!(m.get(key).is_some_and(|v| v.is_finite()), "{key} in {m:?}");
+    }
+    assert_eq!(checkpoint::load(&out).expect("checkpoint").state.amp.map(|a| a.updates), Some(3 * 4));
+
+    let latest = checkpoint::load(&out).expect("checkpoint").dir;
+    std::fs::remove_file(latest.join("discriminator.bpk")).expect("remove");
+    config.budget = Budget::steps(4 * 128);
+    let err = train(config, tracks(), &out, true, no_cancel(), |_| {}).expect_err("no discriminator");
+    assert!(err.to_string().contains("discriminator.bpk"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -213,8 +213,9 @@ pub struct TrainArgs {
     pub robot: String,
     #[command(flatten)]
     pub motions: MotionSelection,
-    /// What to train: `ictrl` (the bounded residual) or the `deepmimic` baseline (the policy outputs PD
-    /// targets, DeepMimic's reward, random start frames); kept on --resume.
+    /// What to train: `ictrl` (the bounded residual), the `deepmimic` baseline (the policy outputs PD
+    /// targets, DeepMimic's reward, random start frames) or the `amp` baseline (PD targets, a discriminator's
+    /// style reward with a task reward that follows the root, random start frames); kept on --resume.
     #[arg(long, default_value = "ictrl", value_parser = parse_method)]
     pub method: ictrl_learn::Method,
     /// Wall-clock budget of this call (with --steps too: whichever comes first).
@@ -277,7 +278,7 @@ pub struct TrainArgs {
 
 fn parse_method(text: &str) -> Result<ictrl_learn::Method, String> {
     serde_json::from_value(serde_json::Value::String(text.to_string()))
-        .map_err(|_| format!("unknown method '{text}': ictrl or deepmimic"))
+        .map_err(|_| format!("unknown method '{text}': ictrl, deepmimic or amp"))
 }
 
 /// The flags of `ictrl train` as the options every front end shares (the motion selection aside).

@@ -279,7 +279,7 @@ pub struct CheckpointSummary {
     pub shipped: bool,
     /// The robot's library policy, `<robot>-library`.
     pub library: bool,
-    /// How it was trained: `ictrl` (a bounded residual) or `deepmimic` (it outputs the PD targets).
+    /// How it was trained: `ictrl` (a bounded residual), `deepmimic` or `amp` (baselines that output the PD targets).
     #[schema(value_type = String)]
     pub method: Method,
     /// The observation layout the policy reads (`v1`, `v2`).

@@ -326,16 +326,17 @@ export class Player extends EventTarget {
   }
 
   /** Sliders of groups the robot has, unless δ is unbounded or the policy outputs its PD targets itself (a
-   * DeepMimic baseline: no residual, so no δ). */
+   * DeepMimic or AMP baseline: no residual, so no δ). */
   #syncDeltaSliders() {
-    const targets = this.checkpoints?.get(this.ui.policy.value)?.method === 'deepmimic';
+    const method = this.checkpoints?.get(this.ui.policy.value)?.method;
+    const targets = method !== undefined && method !== 'ictrl';
     this.unbounded.disabled = targets;
-    this.unbounded.title = targets ? 'A DeepMimic policy outputs its PD targets: δ does not apply' : '';
+    this.unbounded.title = targets ? `A ${method === 'amp' ? 'AMP' : 'DeepMimic'} policy outputs its PD targets: δ does not apply` : '';
     for (const g of GROUPS) {
       const empty = !(this.robot?.groups?.[g]?.length);
       this.sliders[g].disabled = empty || targets || this.unbounded.checked;
       this.sliders[g].title = empty ? `${this.robot?.display_name ?? 'this robot'} has no ${g} joints`
-        : targets ? 'A DeepMimic policy outputs its PD targets: δ does not apply' : '';
+        : targets ? `A ${method === 'amp' ? 'AMP' : 'DeepMimic'} policy outputs its PD targets: δ does not apply` : '';
     }
   }
 

@@ -82,14 +82,14 @@ export class Training extends EventTarget {
     $('#job-robot').addEventListener('change', () => this.#updateCheckpointPicker());
     $('#job-start').addEventListener('click', () => this.startJob());
     const syncDelta = () => {
-      const targets = $('#job-method').value === 'deepmimic'; // the policy outputs the targets: no δ
+      const targets = $('#job-method').value !== 'ictrl'; // the baselines output the targets: no δ
       $('#job-delta-unbounded').disabled = targets;
       for (const g of ['legs', 'torso', 'arms']) $(`#job-delta-${g}`).disabled = targets || $('#job-delta-unbounded').checked;
     };
     $('#job-delta-unbounded').addEventListener('change', syncDelta);
     $('#job-method').addEventListener('change', () => {
-      // DeepMimic starts every episode at a random frame (reference state initialisation).
-      $('#job-rsi').value = $('#job-method').value === 'deepmimic' ? '1' : '0';
+      // The baselines start every episode at a random frame (reference state initialisation).
+      $('#job-rsi').value = $('#job-method').value !== 'ictrl' ? '1' : '0';
       syncDelta();
     });
     $('#job-cancel').addEventListener('click', () => this.job && this.cancel(this.job.id));

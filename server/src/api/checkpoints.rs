@@ -114,7 +114,7 @@ fn entry(state: &AppState, id: &str, dir: &Path) -> Option<(CheckpointSummary, P
         run: dir.join(LATEST_FILE).is_file(),
         shipped: dir.join(README_FILE).is_file(),
         library: id == library_id(&policy.robot),
-        method: ictrl_learn::Method::of(policy.action),
+        method: policy.method(),
         observation: policy.observation,
         training_job: state.inner.jobs.writer_of(dir).map(|j| j.id.clone()),
         eval: evals.first().and_then(|(f, r)| eval_summary(f, r)),

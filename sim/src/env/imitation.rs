@@ -16,6 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
+use super::amp;
 use super::action::{ActionMode, Delta, ResidualMap, target_from_action};
 use super::metrics::{MetricsAccumulator, RolloutReport, StepErrors};
 use super::observation::{ObsLayout, ObsVersion};
@@ -495,6 +496,30 @@ impl ImitationEnv {
         self.done
     }
 
+    /// The robot's current state as AMP's discriminator sees it ([`super::amp`]); `None` before the first
+    /// reset. After a step that ends the episode it is the state the episode ended in.
+    pub fn amp_features(&self) -> Option<Vec<f32>> {
+        let world = self.world.as_ref()?;
+        let dof = self.template.robot.dof();
+        let root = world.root_pose();
+        let (v, w) = world.root_velocity_world();
+        let effectors = end_effectors_world(&self.effectors, &world.link_poses());
+        let mut out = Vec::with_capacity(amp::features_len(dof, effectors.len()));
+        amp::features(
+            &amp::AmpState {
+                root: &root,
+                root_linvel_world: &v,
+                root_angvel_world: &w,
+                q: &world.q(),
+                qd: &world.qd(),
+                end_effectors_world: &effectors,
+                ground_z: self.config.terrain_height(),
+            },
+            &mut out,
+        );
+        Some(out)
+    }
+
     fn draw_goal_noise(&mut self) {
         let Some(track) = &self.track else { return };
         let next = (self.frame + 1).min(track.len() - 1);
@@ -582,7 +607,7 @@ impl EnvConfig {
 }
 
 /// The yaw-only rotation of `rotation` (its heading about the world's vertical axis).
-fn heading(rotation: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+pub(super) fn heading(rotation: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     let x = rotation * Vector3::x();
     UnitQuaternion::from_axis_angle(&Vector3::z_axis(), x.y.atan2(x.x))
 }

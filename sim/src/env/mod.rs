@@ -2,6 +2,7 @@
 //! termination, domain randomization, metrics and vectorised stepping.
 
 pub mod action;
+pub mod amp;
 mod bench;
 mod imitation;
 pub mod metrics;

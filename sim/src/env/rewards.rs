@@ -9,7 +9,8 @@
 //! The table also holds DeepMimic's imitation reward (Peng et al. 2018, eq. 4–8: pose, velocity, end-effector
 //! and centre-of-mass terms, weights 0.65 / 0.1 / 0.15 / 0.1), the `dm_*` terms, for the DeepMimic baseline
 //! ([`RewardConfig::deepmimic`]). They are *optional* terms: unused (weight 0) in I-CTRL runs, and then left
-//! out of configs, reports and logs, which therefore read as they did before the terms existed.
+//! out of configs, reports and logs, which therefore read as they did before the terms existed. The AMP
+//! baseline's task reward, `root_follow`, is optional in the same way ([`RewardConfig::amp`]).
 //!
 //! Taken literally from the paper's table, the energy term is `1e-6 · exp(−‖τ·q̇‖)`: at most 1e-6, so it
 //! barely shapes learning. We keep it as written (and log it) rather than invent another form.
@@ -117,7 +118,7 @@ fn event(happened: bool) -> f64 {
 }
 
 /// Every reward term, in the order of logs and reports.
-pub const TERMS: [Term; 12] = [
+pub const TERMS: [Term; 13] = [
     Term {
         name: "torso_pos",
         key: "torso_pos",
@@ -196,6 +197,13 @@ pub const TERMS: [Term; 12] = [
         optional: true,
         measure: |s| squared(s.com.iter().zip(&s.goal.com_world).map(|(a, b)| a - b)),
     },
+    Term {
+        name: "root_follow",
+        key: "root_follow",
+        default: exp(0.0, 10.0),
+        optional: true,
+        measure: |s| squared((0..2).map(|k| s.root.translation.vector[k] - s.goal.root_pose_world.translation.vector[k])),
+    },
 ];
 
 /// How many terms there are.
@@ -252,6 +260,19 @@ impl RewardConfig {
             ("dm_velocity", _) => exp(0.1, 0.1),
             ("dm_end_effector", _) => exp(0.15, 40.0),
             ("dm_com", _) => exp(0.1, 10.0),
+            (_, Weight::Exp(e)) => exp(0.0, e.lambda),
+            (_, Weight::Penalty(_)) => Weight::Penalty(0.0),
+        });
+        Self { weights }
+    }
+
+    /// The task reward of the AMP baseline: follow the reference root over the ground,
+    /// `0.5·exp(−10·‖p̂_xy − p_xy‖²)` (the root's horizontal position, m), every other term at weight 0. The
+    /// style reward, the other half of an AMP step's reward, comes from the discriminator and is added by the
+    /// learner. As for DeepMimic, a fall ends the episode without a penalty.
+    pub fn amp() -> Self {
+        let weights = TERMS.map(|t| match (t.name, t.default) {
+            ("root_follow", _) => exp(0.5, 10.0),
             (_, Weight::Exp(e)) => exp(0.0, e.lambda),
             (_, Weight::Penalty(_)) => Weight::Penalty(0.0),
         });
@@ -548,8 +569,39 @@ mod tests {
         assert_eq!(written["dm_pose"], serde_json::json!({"weight": 0.65, "lambda": 2.0}));
         assert_eq!(serde_json::from_value::<RewardConfig>(written).expect("read back"), config);
         let values = serde_json::to_value(terms).expect("json");
-        assert_eq!(values.as_object().map(|o| o.len()), Some(N_TERMS));
+        assert_eq!(values.as_object().map(|o| o.len()), Some(N_TERMS - 1), "all but the unused root_follow");
         assert_eq!(serde_json::from_value::<RewardTerms>(values).expect("read back"), terms);
+    }
+
+    /// AMP's task reward on a tiny case, by hand: the root 0.3 m and 0.4 m off the reference's over the
+    /// ground and 1 m above it (height does not count); nothing else is scored.
+    #[test]
+    fn amp_s_task_reward_follows_the_root_over_the_ground() {
+        let goal = frame();
+        let root = Isometry3::translation(0.3, -0.4, 1.0);
+        let scene = StepScene {
+            goal: &goal,
+            root: &root,
+            torso: &Isometry3::identity(),
+            q: &[0.8, 0.1],
+            qd: &[1.0, 3.0],
+            prev_qd: &[0.0, 0.0],
+            dt_s: 1.0 / 60.0,
+            feet: [[0.0; 3]; 2],
+            end_effectors: &[[0.0, 0.2, 0.0], [1.0, 0.0, 0.0]],
+            com: [0.0, 0.0, 0.4],
+            contacts: [false, false],
+            power_w: 100.0,
+            fell: true,
+        };
+        let terms = score(&RewardConfig::amp(), &scene);
+        let want = 0.5 * (-10.0f64 * 0.25).exp();
+        assert!((terms.get("root_follow").expect("term") - want).abs() <= 1e-12, "{terms:?}");
+        assert!((terms.total() - want).abs() <= 1e-12, "only the task term counts");
+        let written = serde_json::to_value(RewardConfig::amp()).expect("json");
+        assert_eq!(written["root_follow"], serde_json::json!({"weight": 0.5, "lambda": 10.0}));
+        assert!(written.get("dm_pose").is_none(), "DeepMimic's terms are unused");
+        assert_eq!(serde_json::from_value::<RewardConfig>(written).expect("read back"), RewardConfig::amp());
     }
 
     /// The JSON of the weights and of the terms is what checkpoints and reports have always held.
@@ -569,7 +621,7 @@ mod tests {
         let err = serde_json::from_value::<RewardConfig>(tree).expect_err("missing");
         assert!(err.to_string().contains("contact_penalty"), "{err}");
 
-        let terms = RewardTerms([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 0.0, 0.0, 0.0, 0.0]);
+        let terms = RewardTerms([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
         let written = serde_json::to_string(&terms).expect("json");
         assert_eq!(
             written,
