@@ -111,6 +111,31 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
     assert!(!std::path::Path::new(&kl_dir).join("latest.json").exists(), "a refused run writes no checkpoint");
 }
 
+/// The paper's setting for its comparison of methods, from the command line: an AMP run with a critic that
+/// sees what the actor sees, recorded in the run's config.
+#[test]
+fn an_amp_run_without_a_privileged_critic_records_both() {
+    let dir = std::env::temp_dir().join(format!("ictrl-cli-amp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.to_str().expect("utf-8");
+    let o = ictrl(&[
+        "train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--envs", "2", "--num-steps", "32",
+        "--method", "amp", "--no-privileged-critic", "--no-dr", "--out", out,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let latest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("latest.json")).expect("latest")).expect("json");
+    let ckpt = dir.join(latest["checkpoint"].as_str().expect("name"));
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("config.json")).expect("config")).expect("json");
+    assert_eq!((config["env"]["privileged_critic"].as_bool(), config["env"]["action"].as_str()), (Some(false), Some("targets")));
+    assert!(config["amp"]["hidden"].is_array(), "{config}");
+    let policy: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("policy/config.json")).expect("policy")).expect("json");
+    assert_eq!(policy["method"], "amp");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `--exclude` takes clips out of a selection (a held-out split), and an evaluation over several categories
 /// prints a row per category and one for all.
 #[test]

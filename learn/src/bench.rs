@@ -135,7 +135,7 @@ pub fn bench_train(
     let mut ppo = Ppo::new(
         config.ppo.clone(),
         &config.actor_config(ObsLayout::actor(config.env.observation, dof).size(), dof),
-        &config.critic_config(ObsLayout::critic(config.env.observation, dof).size()),
+        &config.critic_config(config.env.critic_layout(dof).size()),
         config.seed,
     )?;
     let aps = Aps::new(&motions, config.aps.clone(), derive_seed(config.seed, stream::APS, 0))?;

@@ -443,6 +443,9 @@ pub struct TrainOptions {
     /// End training episodes when the root strays beyond the success radius (default off).
     #[serde(default)]
     pub end_on_root_deviation: bool,
+    /// The critic sees privileged state (default); false: it sees what the actor sees.
+    #[serde(default = "yes")]
+    pub privileged_critic: bool,
 }
 
 /// The training method: I-CTRL or one of the paper's baselines, in the same networks, PPO and physics.
@@ -520,6 +523,7 @@ impl TrainOptions {
             desired_kl: None,
             ref_noise_deg: None,
             end_on_root_deviation: false,
+            privileged_critic: true,
         }
     }
 
@@ -544,6 +548,7 @@ impl TrainOptions {
             delta: self.delta,
             terrain: self.terrain,
             randomization: if self.dr { Randomization::default() } else { Randomization::OFF },
+            privileged_critic: self.privileged_critic,
             ..EnvConfig::default()
         };
         if let Some(n) = self.envs {
@@ -699,6 +704,8 @@ mod tests {
         bad.amp = Some(AmpConfig { learning_rate: f64::NAN, ..AmpConfig::default() });
         assert!(bad.validate().expect_err("nan").to_string().contains("learning_rate"));
         assert_eq!(resolve(options(), None).expect("ictrl").method(), Method::Ictrl);
+        let plain = resolve(TrainOptions { privileged_critic: false, ..options() }, None).expect("plain critic");
+        assert!(!plain.env.privileged_critic && resolve(options(), Some(&plain)).expect("resumed").env.privileged_critic == false);
         let read: TrainOptions = serde_json::from_str(r#"{"robot": "g1", "minutes": 5, "rsi": 0.5}"#).expect("json");
         assert_eq!((read.robot.as_str(), read.minutes, read.rsi, read.dr, read.seed), ("g1", Some(5.0), Some(0.5), true, 1));
         let err = serde_json::from_str::<TrainOptions>(r#"{"robot": "g1", "rsi_fraction": 0.5}"#).expect_err("unknown");

@@ -94,8 +94,7 @@ pub struct TrainSummary {
 
 /// Actor and critic observation sizes of a run's robot with `dof` joints.
 fn obs_dims(config: &TrainConfig, dof: usize) -> (usize, usize) {
-    let v = config.env.observation;
-    (ObsLayout::actor(v, dof).size(), ObsLayout::critic(v, dof).size())
+    (ObsLayout::actor(config.env.observation, dof).size(), config.env.critic_layout(dof).size())
 }
 
 /// Trains a policy; see the module docs for the arguments. Loads the config's robot from its data directory.

@@ -233,6 +233,10 @@ pub struct TrainArgs {
     /// Train without domain randomization.
     #[arg(long)]
     pub no_dr: bool,
+    /// The critic sees what the actor sees instead of privileged state (a new run's setting, kept on
+    /// --resume).
+    #[arg(long)]
+    pub no_privileged_critic: bool,
     #[arg(long, default_value = "flat", value_parser = crate::commands::rollout::parse_terrain)]
     pub terrain: ictrl_sim::env::TerrainKind,
     #[command(flatten)]
@@ -293,6 +297,7 @@ impl TryFrom<&TrainArgs> for ictrl_learn::TrainOptions {
             steps: a.steps,
             delta: a.delta.delta()?,
             dr: !a.no_dr,
+            privileged_critic: !a.no_privileged_critic,
             terrain: a.terrain,
             seed: a.seed,
             envs: a.envs,

@@ -373,3 +373,30 @@ fn in_target_mode_the_action_is_the_pd_target_and_deepmimic_s_reward_tracks_the_
     assert!(tracking > off + 0.1, "tracking the reference {tracking} vs targets away from it {off}");
     assert!(tracking > 0.5 && tracking <= 1.0, "DeepMimic's reward is at most 1: {tracking}");
 }
+
+/// Without a privileged critic the critic's observation is the actor's, noise included, at every step; the
+/// environment's AMP features are there from the first reset and follow the robot.
+#[test]
+fn a_plain_critic_sees_what_the_actor_sees() {
+    let t = template("bruce");
+    let config = EnvConfig { privileged_critic: false, ..EnvConfig::default() };
+    let mut env = ImitationEnv::new(t.clone(), config.clone()).expect("env");
+    assert_eq!(env.critic_layout(), env.actor_layout());
+    assert_eq!(config.critic_layout(t.robot.dof()).size(), env.actor_layout().size());
+    assert!(env.amp_features().is_none(), "no state before the first reset");
+    let obs = env.reset(standing_track(&t, 30), 0, 5).expect("reset");
+    assert_eq!(obs.critic_obs, obs.actor_obs);
+    let before = env.amp_features().expect("features");
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let u: Vec<f32> = (0..t.robot.dof()).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let out = env.step(&u).expect("step");
+    assert_eq!(out.critic_obs, out.actor_obs);
+    let after = env.amp_features().expect("features");
+    assert_eq!(before.len(), ictrl_sim::env::amp::features_len(t.robot.dof(), 4));
+    assert_ne!(before, after, "the features follow the robot");
+    let privileged = ImitationEnv::new(t.clone(), EnvConfig::default()).expect("env");
+    assert!(privileged.critic_layout().size() > privileged.actor_layout().size());
+    let written = serde_json::to_value(&config).expect("json");
+    assert_eq!(written["privileged_critic"], false);
+    assert!(serde_json::to_value(EnvConfig::default()).expect("json").get("privileged_critic").is_none());
+}

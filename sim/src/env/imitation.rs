@@ -85,6 +85,18 @@ pub struct EnvConfig {
     /// used, and rollouts of a policy use the policy's ([`EnvConfig::for_policy`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub solver: Option<SolverSettings>,
+    /// The critic sees privileged state ([`ObsLayout::critic`], the default); when false it sees exactly
+    /// what the actor sees (the paper's single-clip comparison of methods trains so).
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub privileged_critic: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 impl Default for EnvConfig {
@@ -100,6 +112,7 @@ impl Default for EnvConfig {
             ref_noise_max_deg: 0.0,
             solver: None,
             observation: ObsVersion::default(),
+            privileged_critic: true,
         }
     }
 }
@@ -121,6 +134,11 @@ impl EnvConfig {
             rewards: policy.rewards().unwrap_or(self.rewards),
             ..self
         }
+    }
+
+    /// The critic's observation layout for a robot with `dof` joints.
+    pub fn critic_layout(&self, dof: usize) -> ObsLayout {
+        if self.privileged_critic { ObsLayout::critic(self.observation, dof) } else { ObsLayout::actor(self.observation, dof) }
     }
 
     pub fn validate(&self) -> Result<()> {
@@ -228,7 +246,7 @@ impl ImitationEnv {
         Ok(Self {
             residual,
             actor_layout: ObsLayout::actor(config.observation, dof),
-            critic_layout: ObsLayout::critic(config.observation, dof),
+            critic_layout: config.critic_layout(dof),
             track: None,
             world: None,
             frame: 0,
@@ -576,6 +594,9 @@ impl ImitationEnv {
         self.config.randomization.add_sensor_noise(&mut qn, &mut qdn, &mut wn, &mut self.rng);
         let mut actor = Vec::with_capacity(self.actor_layout.size());
         push_actor(&mut actor, &qn, &qdn, &wn, &self.goal_q_noisy);
+        if !self.config.privileged_critic {
+            return (actor.clone(), actor);
+        }
 
         let ground = Vector3::new(goal.root_pose_world.translation.x, goal.root_pose_world.translation.y, 0.0);
         critic.extend((root.translation.vector - ground).iter().map(|x| *x as f32));
