@@ -32,11 +32,15 @@ describe('training dashboard', () => {
     await page.selectOption('#job-budget-unit', unit);
     await page.fill('#job-budget', String(budget));
     await page.uncheck('#job-dr');
-    // the method: the DeepMimic baseline has no δ and starts every episode at a random frame; back to I-CTRL
+    // the method: the DeepMimic and AMP baselines have no δ and start every episode at a random frame; back to
+    // I-CTRL
     assert.equal(await page.inputValue('#job-method'), 'ictrl');
     await page.selectOption('#job-method', 'deepmimic');
     assert.equal(await page.inputValue('#job-rsi'), '1');
     assert.ok(await page.isDisabled('#job-delta-legs'), 'δ does not apply to DeepMimic');
+    await page.selectOption('#job-method', 'amp');
+    assert.equal(await page.inputValue('#job-rsi'), '1');
+    assert.ok(await page.isDisabled('#job-delta-legs'), 'δ does not apply to AMP');
     await page.selectOption('#job-method', 'ictrl');
     assert.equal(await page.inputValue('#job-rsi'), '0');
     assert.ok(!(await page.isDisabled('#job-delta-legs')), 'δ applies to I-CTRL');
