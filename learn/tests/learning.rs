@@ -33,25 +33,33 @@ use ictrl_sim::env::{ActionMode, Randomization, RewardConfig};
 /// rising every iteration, entropy 22.3 → 15.0); half the margin is asserted.
 const MARGIN_DEEPMIMIC: f64 = 0.025;
 
-/// The one-step bandit on BRUCE's standing reference with `method`'s action mode and reward: the episodic
-/// return and the policy entropy per iteration.
-fn bandit(method: Method) -> (Vec<f64>, Vec<f64>, Vec<std::collections::BTreeMap<String, f64>>) {
-    let bruce = robot("bruce");
+/// The recipe of the one-step bandits: seed 3, no randomization, a small network (2 × 64), 32 environments ×
+/// 32 steps, learning rate 1e-2, `γ = λ = 0`, no reward scaling.
+fn bandit_config() -> TrainConfig {
     let mut config = TrainConfig::new("bruce");
     config.seed = 3;
     config.env.randomization = Randomization::OFF;
-    if method == Method::Deepmimic {
-        config.env.action = ActionMode::Targets;
-        config.env.rewards = RewardConfig::deepmimic();
-    }
-    // σ = 1 (CleanRL's initial policy, not the project default), a small network.
-    config.network = NetworkConfig::new().with_hidden_size(64).with_hidden_layers(2).with_init_log_std(0.0);
+    config.network = NetworkConfig::new().with_hidden_size(64).with_hidden_layers(2);
     config.ppo.num_envs = 32;
     config.ppo.num_steps = 32;
     config.ppo.learning_rate = 1e-2;
     config.ppo.gamma = 0.0;
     config.ppo.gae_lambda = 0.0;
     config.ppo.norm_reward = false;
+    config
+}
+
+/// The one-step bandit on BRUCE's standing reference with `method`'s action mode and reward: the episodic
+/// return and the policy entropy per iteration.
+fn bandit(method: Method) -> (Vec<f64>, Vec<f64>, Vec<std::collections::BTreeMap<String, f64>>) {
+    let bruce = robot("bruce");
+    let mut config = bandit_config();
+    if method == Method::Deepmimic {
+        config.env.action = ActionMode::Targets;
+        config.env.rewards = RewardConfig::deepmimic();
+    }
+    // σ = 1 (CleanRL's initial policy, not the project default).
+    config.network = config.network.with_init_log_std(0.0);
     let iterations = 12;
     config.budget = Budget::steps(iterations * 32 * 32);
     config.checkpoint_every = 1000;
@@ -136,18 +144,8 @@ impl RolloutEnv for Recording {
 /// the first and the last iteration.
 fn amp_bandit(style_weight: f64) -> ([f64; 2], [f64; 2]) {
     let bruce = robot("bruce");
-    let mut config = TrainConfig::new("bruce");
-    config.seed = 3;
-    config.env.randomization = Randomization::OFF;
+    let mut config = bandit_config(); // with the project's initial σ (e^−2)
     config.env.rewards = RewardConfig::amp();
-    // The project's initial σ (e^−2), a small network.
-    config.network = NetworkConfig::new().with_hidden_size(64).with_hidden_layers(2);
-    config.ppo.num_envs = 32;
-    config.ppo.num_steps = 32;
-    config.ppo.learning_rate = 1e-2;
-    config.ppo.gamma = 0.0;
-    config.ppo.gae_lambda = 0.0;
-    config.ppo.norm_reward = false;
     let amp_config = AmpConfig {
         learning_rate: 1e-3,
         minibatch_size: 256,

@@ -528,19 +528,14 @@ mod tests {
         }
     }
 
-    /// DeepMimic's reward on a tiny case, by hand: two joints off by 0.3 and −0.4 rad, the root turned by
-    /// 0.1 rad, joint velocities off by 1 and 2 rad/s, one hand 0.2 m away, the centre of mass 0.1 m low.
-    #[test]
-    fn deepmimic_s_reward_matches_the_paper_s_formula() {
-        let goal = TrackFrame { q_rad: vec![0.5, 0.5], qd_rad_s: vec![0.0, 1.0], ..frame() };
-        let root = Isometry3::from_parts(
-            Translation3::new(0.3, 0.0, 0.0),
-            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.1),
-        );
-        let scene = StepScene {
-            goal: &goal,
-            root: &root,
-            torso: &Isometry3::identity(),
+    /// The robot of the baselines' tiny cases against `goal`: joints at (0.8, 0.1) rad moving at (1, 3)
+    /// rad/s, one hand at (0, 0.2, 0) and the other at (1, 0, 0), the centre of mass at 0.4 m, no foot on the
+    /// ground, fallen.
+    fn baseline_scene<'a>(goal: &'a TrackFrame, root: &'a Isometry3<f64>, torso: &'a Isometry3<f64>) -> StepScene<'a> {
+        StepScene {
+            goal,
+            root,
+            torso,
             q: &[0.8, 0.1],
             qd: &[1.0, 3.0],
             prev_qd: &[0.0, 0.0],
@@ -551,7 +546,20 @@ mod tests {
             contacts: [false, false],
             power_w: 100.0,
             fell: true,
-        };
+        }
+    }
+
+    /// DeepMimic's reward on a tiny case, by hand: two joints off by 0.3 and −0.4 rad, the root turned by
+    /// 0.1 rad, joint velocities off by 1 and 2 rad/s, one hand 0.2 m away, the centre of mass 0.1 m low.
+    #[test]
+    fn deepmimic_s_reward_matches_the_paper_s_formula() {
+        let goal = TrackFrame { q_rad: vec![0.5, 0.5], qd_rad_s: vec![0.0, 1.0], ..frame() };
+        let root = Isometry3::from_parts(
+            Translation3::new(0.3, 0.0, 0.0),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.1),
+        );
+        let torso = Isometry3::identity();
+        let scene = baseline_scene(&goal, &root, &torso);
         let config = RewardConfig::deepmimic();
         let terms = score(&config, &scene);
         let pose = 0.65 * (-2.0f64 * (0.09 + 0.16 + 0.01)).exp();
@@ -579,21 +587,8 @@ mod tests {
     fn amp_s_task_reward_follows_the_root_over_the_ground() {
         let goal = frame();
         let root = Isometry3::translation(0.3, -0.4, 1.0);
-        let scene = StepScene {
-            goal: &goal,
-            root: &root,
-            torso: &Isometry3::identity(),
-            q: &[0.8, 0.1],
-            qd: &[1.0, 3.0],
-            prev_qd: &[0.0, 0.0],
-            dt_s: 1.0 / 60.0,
-            feet: [[0.0; 3]; 2],
-            end_effectors: &[[0.0, 0.2, 0.0], [1.0, 0.0, 0.0]],
-            com: [0.0, 0.0, 0.4],
-            contacts: [false, false],
-            power_w: 100.0,
-            fell: true,
-        };
+        let torso = Isometry3::identity();
+        let scene = baseline_scene(&goal, &root, &torso);
         let terms = score(&RewardConfig::amp(), &scene);
         let want = 0.5 * (-10.0f64 * 0.25).exp();
         assert!((terms.get("root_follow").expect("term") - want).abs() <= 1e-12, "{terms:?}");
