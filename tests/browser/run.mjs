@@ -28,7 +28,7 @@ const DOCS_SCREENSHOTS = path.join(REPO, 'docs', 'screenshots');
 const SERVER_LOG = path.join(ARTIFACTS, 'server.log');
 // Order matters: training first (it leaves a checkpoint the client test plays), then the client, then the
 // outage. One file at a time: on 2 cores the physics, the training and the software renderer share them.
-const DEFAULT_TESTS = ['training.test.mjs', 'client.test.mjs', 'motions.test.mjs', 'server-down.test.mjs'];
+const DEFAULT_TESTS = ['training.test.mjs', 'client.test.mjs', 'motions.test.mjs', 'baselines.test.mjs', 'server-down.test.mjs'];
 
 function fail(message) {
   console.error(`tests/browser/run.mjs: ${message}`);
