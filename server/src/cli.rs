@@ -411,8 +411,8 @@ pub enum BenchCommand {
         seconds: f64,
         #[command(flatten)]
         solver: SolverArgs,
-        #[arg(long, value_enum, default_value_t = MassMatrix::Sparse)]
-        mass_matrix: MassMatrix,
+        #[arg(long, value_enum, default_value_t = Multibody::Patched)]
+        multibody: Multibody,
         #[arg(long)]
         json: bool,
     },
@@ -456,25 +456,26 @@ pub enum BenchCommand {
         /// Number of worlds.
         #[arg(long, default_value_t = 1)]
         envs: usize,
-        /// Wall-clock seconds to run (each assembly, with `--mass-matrix compare`).
+        /// Wall-clock seconds to run (each variant, with `--multibody compare`).
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
         #[command(flatten)]
         solver: SolverArgs,
-        #[arg(long, value_enum, default_value_t = MassMatrix::Sparse)]
-        mass_matrix: MassMatrix,
+        #[arg(long, value_enum, default_value_t = Multibody::Patched)]
+        multibody: Multibody,
         #[arg(long)]
         json: bool,
     },
 }
 
-/// Which multibody mass-matrix assembly a physics benchmark runs (both give bit-identical physics).
+/// Which multibody code of rapier a physics benchmark runs (both give bit-identical physics).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum MassMatrix {
-    /// Each link's contribution over its ancestors' columns only (our rapier patch; the default everywhere).
-    Sparse,
-    /// Over all columns, as released rapier 0.36.1 does.
-    Dense,
+pub enum Multibody {
+    /// Our rapier patch's fast paths (the default everywhere): the mass matrix over each link's ancestors'
+    /// columns only, no solve for joint-limit rows that cannot act.
+    Patched,
+    /// Released rapier 0.36.1's code.
+    Released,
     /// Both, alternating in one run, and their ratio.
     Compare,
 }

@@ -121,13 +121,15 @@ fn solver_settings_are_applied_and_checked() {
 }
 
 /// Our rapier patch assembles each link's share of the multibody mass matrix over its ancestors' columns
-/// only. The arithmetic of every entry is rapier's own, so a simulation must be bit-identical to one with
-/// released rapier's dense assembly: random poses, velocities and PD targets on all five robots, in the air
-/// and landing on the ground, with and without contacts.
+/// only, and skips the solve of joint-limit rows whose limit is not violated. The arithmetic of every
+/// computed value is rapier's own, so a simulation must be bit-identical to one with released rapier's code:
+/// random poses, velocities and PD targets on all five robots, in the air and landing on the ground, with
+/// and without contacts, with joints inside their limits and past them (both kinds of limit row occur).
 #[test]
-fn the_sparse_mass_matrix_assembly_simulates_bit_identically_to_the_dense_one() {
-    use ictrl_sim::physics::set_dense_mass_matrix;
-    let run = |t: &Arc<RobotTemplate>, dense: bool, seed: u64| {
+fn the_patched_multibody_simulates_bit_identically_to_released_rapier() {
+    use ictrl_sim::physics::set_released_multibody;
+    let mut steps_past_a_limit = 0;
+    let mut run = |t: &Arc<RobotTemplate>, released: bool, seed: u64| {
         let robot = &t.robot;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let q = random_q(robot, &mut rng);
@@ -138,8 +140,8 @@ fn the_sparse_mass_matrix_assembly_simulates_bit_identically_to_the_dense_one() 
         let mut state = RobotState::at_rest(root, q);
         state.qd_rad_s.iter_mut().for_each(|v| *v = rng.random_range(-2.0..2.0));
         state.root_angvel_world = nalgebra::Vector3::new(0.5, -0.3, 0.2);
-        set_dense_mass_matrix(dense);
-        assert_eq!(ictrl_sim::physics::dense_mass_matrix(), dense);
+        set_released_multibody(released);
+        assert_eq!(ictrl_sim::physics::released_multibody(), released);
         let mut world = RobotWorld::new(t.clone(), &state, &WorldParams::default()).expect("world");
         let mut trace = Vec::new();
         for k in 0..120 {
@@ -148,19 +150,24 @@ fn the_sparse_mass_matrix_assembly_simulates_bit_identically_to_the_dense_one() 
             }
             world.step();
             let pose = world.root_pose();
+            let joints = &robot.model.joints;
+            if world.q().iter().zip(joints).any(|(q, j)| *q < j.lower_rad || *q > j.upper_rad) {
+                steps_past_a_limit += 1;
+            }
             trace.extend(world.q().iter().chain(&world.qd()).map(|x| x.to_bits()));
             trace.extend(pose.translation.vector.iter().chain(pose.rotation.coords.iter()).map(|x| x.to_bits()));
         }
-        set_dense_mass_matrix(false);
+        set_released_multibody(false);
         trace
     };
     for t in templates() {
         for seed in 0..2 {
-            let dense = run(&t, true, seed);
-            let sparse = run(&t, false, seed);
-            assert_eq!(dense.len(), sparse.len());
-            let first = dense.iter().zip(&sparse).position(|(a, b)| a != b);
-            assert_eq!(first, None, "{}: the assemblies differ from value {first:?} on", t.robot.name());
+            let released = run(&t, true, seed);
+            let patched = run(&t, false, seed);
+            assert_eq!(released.len(), patched.len());
+            let first = released.iter().zip(&patched).position(|(a, b)| a != b);
+            assert_eq!(first, None, "{}: the simulations differ from value {first:?} on", t.robot.name());
         }
     }
+    assert!(steps_past_a_limit > 0, "no joint went past a limit: the active limit rows were not exercised");
 }

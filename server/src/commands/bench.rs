@@ -6,7 +6,7 @@ use anyhow::{Result, bail};
 use ictrl_robots::DataDir;
 use ictrl_sim::physics::RobotTemplate;
 
-use crate::cli::{MassMatrix, SolverArgs};
+use crate::cli::{Multibody, SolverArgs};
 
 /// Checks the common benchmark options and loads the robot.
 fn prepare(
@@ -32,25 +32,25 @@ pub fn warn_if_debug() {
     }
 }
 
-/// Runs `bench` under the chosen mass-matrix assembly; for `Compare`, dense and sparse alternately, twice
-/// each for half the time, and returns `(assembly, rate, report)` per assembly (the last run's report).
-fn by_assembly<R>(
-    mass_matrix: MassMatrix,
+/// Runs `bench` under the chosen multibody code; for `Compare`, released and patched alternately, twice
+/// each for half the time, and returns `(variant, rate, report)` per variant (the last run's report).
+fn by_variant<R>(
+    multibody: Multibody,
     seconds: f64,
     mut bench: impl FnMut(f64) -> Result<R>,
     rate: impl Fn(&R) -> f64,
 ) -> Result<Vec<(&'static str, f64, R)>> {
-    let plan: &[(bool, &'static str)] = match mass_matrix {
-        MassMatrix::Sparse => &[(false, "sparse")],
-        MassMatrix::Dense => &[(true, "dense")],
-        MassMatrix::Compare => &[(true, "dense"), (false, "sparse"), (true, "dense"), (false, "sparse")],
+    let plan: &[(bool, &'static str)] = match multibody {
+        Multibody::Patched => &[(false, "patched")],
+        Multibody::Released => &[(true, "released")],
+        Multibody::Compare => &[(true, "released"), (false, "patched"), (true, "released"), (false, "patched")],
     };
     let share = if plan.len() > 1 { seconds / 2.0 } else { seconds };
     let mut out: Vec<(&'static str, f64, R)> = Vec::new();
-    for &(dense, name) in plan {
-        ictrl_sim::physics::set_dense_mass_matrix(dense);
+    for &(released, name) in plan {
+        ictrl_sim::physics::set_released_multibody(released);
         let report = bench(share);
-        ictrl_sim::physics::set_dense_mass_matrix(false);
+        ictrl_sim::physics::set_released_multibody(false);
         let report = report?;
         let r = rate(&report);
         match out.iter_mut().find(|(n, _, _)| *n == name) {
@@ -61,21 +61,21 @@ fn by_assembly<R>(
     Ok(out)
 }
 
-/// The JSON of [`by_assembly`]'s runs: one assembly's report as it is; both, one entry each with its rate.
+/// The JSON of [`by_variant`]'s runs: one variant's report as it is; both, one entry each with its rate.
 fn print_runs_json<R: serde::Serialize>(runs: &[(&str, f64, R)], rate_key: &str) -> Result<()> {
     if let [(_, _, report)] = runs {
         return super::print_json(report);
     }
     let v: Vec<_> =
-        runs.iter().map(|(n, r, rep)| serde_json::json!({"mass_matrix": n, rate_key: r, "report": rep})).collect();
+        runs.iter().map(|(n, r, rep)| serde_json::json!({"multibody": n, rate_key: r, "report": rep})).collect();
     super::print_json(&v)
 }
 
-/// Prints the sparse / dense ratio when both were measured.
+/// Prints the patched / released ratio when both were measured.
 fn print_ratio<R>(runs: &[(&str, f64, R)], unit: &str) {
     let get = |name: &str| runs.iter().find(|(n, _, _)| *n == name).map(|(_, r, _)| *r);
-    if let (Some(d), Some(s)) = (get("dense"), get("sparse")) {
-        println!("sparse / dense assembly: {:.2}× {unit} (measured alternately in this run)", s / d);
+    if let (Some(r), Some(p)) = (get("released"), get("patched")) {
+        println!("patched / released rapier: {:.2}× {unit} (measured alternately in this run)", p / r);
     }
 }
 
@@ -86,17 +86,17 @@ pub fn sim(
     envs: usize,
     seconds: f64,
     solver: &SolverArgs,
-    mass_matrix: MassMatrix,
+    multibody: Multibody,
     json: bool,
 ) -> Result<()> {
     let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
-    let runs = by_assembly(mass_matrix, seconds, |s| Ok(ictrl_sim::bench_sim(&template, envs, s)?), |r| r.sim_steps_per_s)?;
+    let runs = by_variant(multibody, seconds, |s| Ok(ictrl_sim::bench_sim(&template, envs, s)?), |r| r.sim_steps_per_s)?;
     if json {
         return print_runs_json(&runs, "sim_steps_per_s");
     }
     for (name, rate, report) in &runs {
         println!(
-            "{} ({name} mass matrix): {} envs on {} threads: {:.0} physics steps/s ({:.0} per core)",
+            "{} ({name} rapier): {} envs on {} threads: {:.0} physics steps/s ({:.0} per core)",
             report.robot, report.envs, report.threads, rate, rate / report.threads.max(1) as f64
         );
     }
@@ -112,15 +112,15 @@ pub fn env(
     envs: usize,
     seconds: f64,
     solver: &SolverArgs,
-    mass_matrix: MassMatrix,
+    multibody: Multibody,
     json: bool,
 ) -> Result<()> {
     let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
     let robot = template.robot.clone();
     let store = crate::references::ReferenceStore::new(Arc::new(ictrl_motions::MotionLibrary::from_data(data)?))?;
     let track = store.get(&robot, motion)?.track.clone();
-    let runs = by_assembly(
-        mass_matrix,
+    let runs = by_variant(
+        multibody,
         seconds,
         |s| Ok(ictrl_sim::env::bench_env(&template, track.clone(), envs, s)?),
         |r| r.env_steps_per_s,
@@ -130,7 +130,7 @@ pub fn env(
     }
     for (name, rate, report) in &runs {
         println!(
-            "{} on {} ({name} mass matrix): {} envs on {} threads: {:.0} env steps/s ({:.0} per core), {} resets",
+            "{} on {} ({name} rapier): {} envs on {} threads: {:.0} env steps/s ({:.0} per core), {} resets",
             report.robot, report.motion, report.envs, report.threads, rate, rate / report.threads.max(1) as f64, report.resets
         );
     }

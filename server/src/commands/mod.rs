@@ -39,8 +39,8 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Some(Command::Bench(BenchCommand::Retarget { robot, json })) => retarget::bench(&data()?, &robot, json),
-        Some(Command::Bench(BenchCommand::Env { robot, motion, envs, seconds, solver, mass_matrix, json })) => {
-            bench::env(&data()?, &robot, &motion, envs, seconds, &solver, mass_matrix, json)
+        Some(Command::Bench(BenchCommand::Env { robot, motion, envs, seconds, solver, multibody, json })) => {
+            bench::env(&data()?, &robot, &motion, envs, seconds, &solver, multibody, json)
         }
         Some(Command::Bench(BenchCommand::Policy { checkpoint, json })) => bench::policy(&checkpoint, json),
         Some(Command::Bench(BenchCommand::Viewers(args))) => bench_viewers::run(data()?, &args),
@@ -53,8 +53,8 @@ pub fn run(cli: Cli) -> Result<()> {
             num_minibatches,
             json,
         })) => bench::train(&data()?, &robot, &motions, [envs, update_epochs, num_minibatches], iterations, json),
-        Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, solver, mass_matrix, json })) => {
-            bench::sim(&data()?, &robot, envs, seconds, &solver, mass_matrix, json)
+        Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, solver, multibody, json })) => {
+            bench::sim(&data()?, &robot, envs, seconds, &solver, multibody, json)
         }
         Some(Command::Serve(args)) => serve::run(data()?, &args),
         None => serve::run(data()?, &crate::cli::ServeArgs::default()),

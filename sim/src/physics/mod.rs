@@ -5,17 +5,17 @@ mod template;
 mod terrain;
 mod world;
 
-/// Chooses, for the whole process, how rapier assembles each robot's multibody mass matrix: `false` (the
-/// default) adds every link's `Jᵀ·M·J` over the columns of its ancestors only (our patch of rapier,
-/// `third_party/README.md`), `true` over all columns as released rapier does. Both give bit-identical
-/// physics; benchmarks compare them and tests check that they agree.
-pub fn set_dense_mass_matrix(dense: bool) {
-    rapier3d::dynamics::set_sparse_mass_matrix_assembly(!dense);
+/// Chooses, for the whole process, which multibody code rapier runs: `false` (the default) our patch's fast
+/// paths (each link's `Jᵀ·M·J` over its ancestors' columns only, no solve for a joint-limit row that cannot
+/// act: `third_party/README.md`), `true` released rapier's code. Both give bit-identical physics;
+/// benchmarks compare them and tests check that they agree.
+pub fn set_released_multibody(released: bool) {
+    rapier3d::dynamics::set_sparse_multibody(!released);
 }
 
-/// Whether the dense (released rapier's) mass-matrix assembly is in use.
-pub fn dense_mass_matrix() -> bool {
-    !rapier3d::dynamics::sparse_mass_matrix_assembly()
+/// Whether released rapier's multibody code is in use.
+pub fn released_multibody() -> bool {
+    !rapier3d::dynamics::sparse_multibody()
 }
 
 pub use template::{BodyTemplate, JointTemplate, RobotTemplate};
