@@ -21,6 +21,7 @@
 //!   reward is up to ≈ 3.1 per step with a −20 fall penalty, so unscaled value targets reach the hundreds.
 //! - `network.init_log_std = −2` (σ ≈ 0.135) instead of CleanRL's 0: see [`NetworkConfig::init_log_std`].
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use burn::prelude::*;
@@ -446,6 +447,11 @@ pub struct TrainOptions {
     /// The critic sees privileged state (default); false: it sees what the actor sees.
     #[serde(default = "yes")]
     pub privileged_critic: bool,
+    /// Reward weights replacing the method's defaults, by the term's config key (`contact_penalty`,
+    /// `joint`, ...): an exponential term's ω (its λ kept) or a penalty's λ (a new run's setting, kept on
+    /// resume).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub reward_weights: BTreeMap<String, f64>,
 }
 
 /// The training method: I-CTRL or one of the paper's baselines, in the same networks, PPO and physics.
@@ -524,6 +530,7 @@ impl TrainOptions {
             ref_noise_deg: None,
             end_on_root_deviation: false,
             privileged_critic: true,
+            reward_weights: BTreeMap::new(),
         }
     }
 
@@ -581,6 +588,9 @@ impl TrainOptions {
                 1.0
             }
         };
+        for (key, &w) in &self.reward_weights {
+            config.env.rewards.set_weight(key, w).map_err(LearnError::Invalid)?;
+        }
         config.aps.rsi_fraction = self.rsi.or(saved.map(|c| c.aps.rsi_fraction)).unwrap_or(default_rsi);
         config.ppo.desired_kl = self.desired_kl.or(saved.and_then(|c| c.ppo.desired_kl));
         config.env.ref_noise_max_deg = self.ref_noise_deg.or(saved.map(|c| c.env.ref_noise_max_deg)).unwrap_or(0.0);
@@ -704,6 +714,17 @@ mod tests {
         bad.amp = Some(AmpConfig { learning_rate: f64::NAN, ..AmpConfig::default() });
         assert!(bad.validate().expect_err("nan").to_string().contains("learning_rate"));
         assert_eq!(resolve(options(), None).expect("ictrl").method(), Method::Ictrl);
+        let weights = |pairs: &[(&str, f64)]| pairs.iter().map(|(k, w)| (k.to_string(), *w)).collect();
+        let custom = resolve(TrainOptions { reward_weights: weights(&[("contact_penalty", 0.0), ("joint", 2.0)]), ..options() }, None)
+            .expect("custom rewards");
+        assert_eq!(custom.env.rewards.weight("contact"), Some(ictrl_sim::env::rewards::Weight::Penalty(0.0)));
+        let joint = RewardConfig::default().weight("joint");
+        let Some(ictrl_sim::env::rewards::Weight::Exp(j)) = joint else { panic!("joint is exponential: {joint:?}") };
+        assert_eq!(custom.env.rewards.weight("joint"), Some(ictrl_sim::env::rewards::Weight::Exp(ictrl_sim::env::rewards::ExpTerm { weight: 2.0, ..j })));
+        for (bad, word) in [(("contact", 0.0), "unknown reward term 'contact'"), (("joint", -1.0), "non-negative"), (("joint", f64::NAN), "finite")] {
+            let err = resolve(TrainOptions { reward_weights: weights(&[bad]), ..options() }, None).expect_err("bad weight");
+            assert!(err.to_string().contains(word), "{err}");
+        }
         let plain = resolve(TrainOptions { privileged_critic: false, ..options() }, None).expect("plain critic");
         assert!(!plain.env.privileged_critic && resolve(options(), Some(&plain)).expect("resumed").env.privileged_critic == false);
         let read: TrainOptions = serde_json::from_str(r#"{"robot": "g1", "minutes": 5, "rsi": 0.5}"#).expect("json");

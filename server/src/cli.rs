@@ -278,6 +278,16 @@ pub struct TrainArgs {
     /// Minibatches per epoch (default 4; a new run's setting, kept on --resume).
     #[arg(long)]
     pub num_minibatches: Option<usize>,
+    /// A reward weight replacing the method's default, by the term's key, e.g. `--reward contact_penalty=0`
+    /// (an exponential term's ω, a penalty's λ; repeatable; a new run's setting, kept on --resume).
+    #[arg(long = "reward", value_name = "KEY=WEIGHT", value_parser = parse_reward_weight)]
+    pub reward_weights: Vec<(String, f64)>,
+}
+
+fn parse_reward_weight(text: &str) -> Result<(String, f64), String> {
+    let (key, w) = text.split_once('=').ok_or_else(|| format!("'{text}' is not KEY=WEIGHT"))?;
+    let w: f64 = w.trim().parse().map_err(|_| format!("reward weight '{w}' of {key} is not a number"))?;
+    Ok((key.trim().to_string(), w))
 }
 
 fn parse_method(text: &str) -> Result<ictrl_learn::Method, String> {
@@ -310,6 +320,7 @@ impl TryFrom<&TrainArgs> for ictrl_learn::TrainOptions {
             desired_kl: a.desired_kl,
             ref_noise_deg: a.ref_noise_deg,
             end_on_root_deviation: a.end_on_root_deviation,
+            reward_weights: a.reward_weights.iter().cloned().collect(),
         })
     }
 }

@@ -245,6 +245,23 @@ impl Default for RewardConfig {
 }
 
 impl RewardConfig {
+    /// Replaces the weight of the term whose config key is `key`: an exponential term's ω (its λ kept) or a
+    /// penalty's λ. `w` must be finite and non-negative.
+    pub fn set_weight(&mut self, key: &str, w: f64) -> Result<(), String> {
+        let i = TERMS.iter().position(|t| t.key == key).ok_or_else(|| {
+            let known: Vec<&str> = TERMS.iter().map(|t| t.key).collect();
+            format!("unknown reward term '{key}' (known: {})", known.join(", "))
+        })?;
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(format!("reward weight {key}={w} must be finite and non-negative"));
+        }
+        self.weights[i] = match self.weights[i] {
+            Weight::Exp(e) => Weight::Exp(ExpTerm { weight: w, ..e }),
+            Weight::Penalty(_) => Weight::Penalty(w),
+        };
+        Ok(())
+    }
+
     /// The weight of the term named `name`.
     pub fn weight(&self, name: &str) -> Option<Weight> {
         term_index(name).map(|i| self.weights[i])
