@@ -151,9 +151,6 @@ pub struct RobotConfig {
     /// Default 4; more only where a robot needs it (measured with `ictrl stand`, see the robot's file).
     #[serde(default = "default_pgs_iterations")]
     pub pgs_iterations: usize,
-    /// How the mass matrix is solved ([`MassSolver`]). Default `tree_ltdl`.
-    #[serde(default = "default_mass_solver")]
-    pub mass_solver: MassSolver,
     pub groups: Groups,
     /// Non-fixed URDF joints beyond the paper's DoF: locked at 0 (DESIGN.md §2).
     #[serde(default)]
@@ -176,10 +173,6 @@ fn default_pgs_iterations() -> usize {
     4
 }
 
-fn default_mass_solver() -> MassSolver {
-    MassSolver::TreeLtdl
-}
-
 /// How rapier solves one physics step: `solver_iterations` substeps of `pgs_iterations` Gauss-Seidel
 /// iterations each. A policy is tied to the settings it was trained with (closed-loop control is sensitive to
 /// the integrator), so checkpoints record them and rollouts of a policy use them.
@@ -189,44 +182,10 @@ fn default_mass_solver() -> MassSolver {
 /// iteration only sweeps the constraints once more. One substep of 4 iterations holds BRUCE's stance closer
 /// to its target (largest joint error 0.006 rad after 10 s) than 4 substeps of 1 (0.010 rad), at 2.7 times
 /// the speed.
-///
-/// `mass_solver` is how each substep solves with the multibody's mass matrix (the solve behind every
-/// constraint row, DESIGN.md §2); files written before it existed have none and read as `dense_lu`, the
-/// physics they were trained in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SolverSettings {
     pub solver_iterations: usize,
     pub pgs_iterations: usize,
-    #[serde(default, skip_serializing_if = "MassSolver::is_dense_lu")]
-    pub mass_solver: MassSolver,
-}
-
-/// How the physics solves with a multibody's mass matrix `M` (`M⁻¹·Jᵀ` of every constraint row, every
-/// substep). Both give the same solution up to rounding, which a closed-loop policy can still tell apart
-/// over an episode, so a policy keeps the one it was trained with.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MassSolver {
-    /// A dense LU factorisation (released rapier's; every policy trained before `tree_ltdl` existed).
-    #[default]
-    DenseLu,
-    /// A factorisation along the kinematic tree (Featherstone's LTDL), cheaper for the same `M`: the
-    /// default of new runs.
-    TreeLtdl,
-}
-
-impl MassSolver {
-    pub fn is_dense_lu(&self) -> bool {
-        *self == MassSolver::DenseLu
-    }
-
-    /// The name used in files and on the command line.
-    pub fn name(&self) -> &'static str {
-        match self {
-            MassSolver::DenseLu => "dense_lu",
-            MassSolver::TreeLtdl => "tree_ltdl",
-        }
-    }
 }
 
 impl SolverSettings {
@@ -266,11 +225,7 @@ impl RobotConfig {
 
     /// The physics solver settings this robot is simulated with by default.
     pub fn solver(&self) -> SolverSettings {
-        SolverSettings {
-            solver_iterations: self.solver_iterations,
-            pgs_iterations: self.pgs_iterations,
-            mass_solver: self.mass_solver,
-        }
+        SolverSettings { solver_iterations: self.solver_iterations, pgs_iterations: self.pgs_iterations }
     }
 
     /// Actuated joint names in policy order (legs, torso, arms) with their group.

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
-use ictrl_robots::{MassSolver, SolverSettings};
+use ictrl_robots::SolverSettings;
 
 /// I-CTRL: humanoid robots imitating human motion with bounded residual reinforcement learning.
 #[derive(Debug, Parser)]
@@ -383,38 +383,17 @@ pub struct SolverArgs {
     /// Gauss-Seidel iterations per substep, instead of the robot's.
     #[arg(long)]
     pub pgs_iterations: Option<usize>,
-    /// How the mass matrix is solved, instead of the robot's `tree-ltdl` (`dense-lu`: the physics of
-    /// policies trained before the tree factorisation existed).
-    #[arg(long, value_enum)]
-    pub mass_solver: Option<MassSolverArg>,
-}
-
-/// `--mass-solver` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum MassSolverArg {
-    DenseLu,
-    TreeLtdl,
-}
-
-impl From<MassSolverArg> for MassSolver {
-    fn from(a: MassSolverArg) -> Self {
-        match a {
-            MassSolverArg::DenseLu => MassSolver::DenseLu,
-            MassSolverArg::TreeLtdl => MassSolver::TreeLtdl,
-        }
-    }
 }
 
 impl SolverArgs {
     /// `base` with the settings given here replaced, checked; `None` when none are given.
     pub fn over(&self, base: SolverSettings) -> anyhow::Result<Option<SolverSettings>> {
-        if self.solver_iterations.is_none() && self.pgs_iterations.is_none() && self.mass_solver.is_none() {
+        if self.solver_iterations.is_none() && self.pgs_iterations.is_none() {
             return Ok(None);
         }
         let s = SolverSettings {
             solver_iterations: self.solver_iterations.unwrap_or(base.solver_iterations),
             pgs_iterations: self.pgs_iterations.unwrap_or(base.pgs_iterations),
-            mass_solver: self.mass_solver.map_or(base.mass_solver, MassSolver::from),
         };
         s.validate().map_err(|e| anyhow::anyhow!("--{}", e.replace('_', "-")))?;
         Ok(Some(s))

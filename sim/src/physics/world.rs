@@ -13,10 +13,9 @@
 
 use std::sync::Arc;
 
-use ictrl_robots::{MassSolver, SolverSettings};
+use ictrl_robots::SolverSettings;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
-use rapier3d::dynamics::MassMatrixSolver;
 
 use super::convert;
 use super::template::RobotTemplate;
@@ -227,14 +226,6 @@ impl RobotWorld {
             .copied()
             .ok_or_else(|| SimError::Physics("robot has no joints".into()))?;
         let multibody = root_link.multibody;
-        world
-            .multibody_joints
-            .get_multibody_mut(multibody)
-            .ok_or_else(|| SimError::Physics("multibody vanished".into()))?
-            .set_mass_matrix_solver(match solver.mass_solver {
-                MassSolver::DenseLu => MassMatrixSolver::DenseLu,
-                MassSolver::TreeLtdl => MassMatrixSolver::TreeLtdl,
-            });
         let link_ids = body_handles
             .iter()
             .map(|h| world.multibody_joints.rigid_body_link(*h).map(|l| l.id))
@@ -345,11 +336,6 @@ impl RobotWorld {
     /// Number of physics steps taken.
     pub fn steps(&self) -> u64 {
         self.steps
-    }
-
-    /// The robot's rapier multibody (for tests and diagnostics of the physics).
-    pub fn multibody(&self) -> Option<&Multibody> {
-        self.mb()
     }
 
     fn mb(&self) -> Option<&Multibody> {
