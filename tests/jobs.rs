@@ -254,8 +254,18 @@ fn cancel_delete_and_conflicts() {
     let (code, created) = s.post("/api/jobs", &small_train("long", json!({"steps": before + 128, "resume": true})));
     assert_eq!(code, 201, "{created}");
     let resumed = wait_until_ended(&s, created["id"].as_str().expect("id"));
+    assert_eq!(resumed["kept"], json!([]), "the same recipe: nothing overridden: {resumed}");
     assert_eq!(resumed["state"], "done", "{resumed}");
     assert!(resumed["global_step"].as_u64().is_some_and(|n| n >= before + 128), "{resumed}");
+    // A resume asking for another recipe keeps the run's and says so.
+    let before = resumed["global_step"].as_u64().expect("steps");
+    let mut other = small_train("long", json!({"steps": before + 128, "resume": true}));
+    other["envs"] = json!(8);
+    let (code, created) = s.post("/api/jobs", &other);
+    assert_eq!(code, 201, "{created}");
+    let resumed = wait_until_ended(&s, created["id"].as_str().expect("id"));
+    assert_eq!(resumed["state"], "done", "{resumed}");
+    assert_eq!(resumed["kept"], json!(["ppo.num_envs: the run's 4 (this call: 8)"]), "{resumed}");
 
     // A new run under an existing name is refused; deleting works once nothing trains into it.
     let (code, err) = s.post("/api/jobs", &small_train("long", json!({"steps": 64})));

@@ -609,6 +609,53 @@ impl TrainOptions {
         config.validate()?;
         Ok(config)
     }
+
+    /// What a resumed run keeps of its own where these options, in a new run, would give something else:
+    /// one line per setting, `path: the run's VALUE (this call: VALUE)`, empty when nothing differs or when
+    /// the options do not resolve. Budget, checkpointing and the data directory are the call's and never
+    /// listed, nor the physics solver settings (no option: the run's are its robot's at its start); the
+    /// motions are listed as counts. Front ends show these lines so that a flag the resume rule
+    /// overrides (`--envs`, `--reward`, `--no-dr`, ...) is never ignored silently.
+    pub fn kept_on_resume(&self, motions: &[String], saved: &TrainConfig) -> Vec<String> {
+        let (Ok(fresh), Ok(resumed)) = (self.resolve(motions, None, None), self.resolve(motions, None, Some(saved))) else {
+            return Vec::new();
+        };
+        let mut lines = Vec::new();
+        if fresh.motions != resumed.motions {
+            lines.push(format!("motions: the run's {} clip(s) (this call: {})", resumed.motions.len(), fresh.motions.len()));
+        }
+        let value = |c: &TrainConfig| {
+            let mut v = serde_json::to_value(c).unwrap_or_default();
+            if let Some(map) = v.as_object_mut() {
+                for call_s in ["motions", "budget", "checkpoint_every", "keep_checkpoints", "data_dir"] {
+                    map.remove(call_s);
+                }
+                // The physics solver is no option: a run records its robot's at its start.
+                if let Some(env) = map.get_mut("env").and_then(|e| e.as_object_mut()) {
+                    env.remove("solver");
+                }
+            }
+            v
+        };
+        json_differences("", &value(&resumed), &value(&fresh), &mut lines);
+        lines
+    }
+}
+
+/// Appends `path: the run's A (this call: B)` for every leaf where `run` and `call` differ.
+fn json_differences(path: &str, run: &serde_json::Value, call: &serde_json::Value, out: &mut Vec<String>) {
+    use serde_json::Value;
+    match (run, call) {
+        (Value::Object(a), Value::Object(b)) => {
+            let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+            for k in keys {
+                let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                json_differences(&sub, a.get(k).unwrap_or(&Value::Null), b.get(k).unwrap_or(&Value::Null), out);
+            }
+        }
+        (a, b) if a != b => out.push(format!("{path}: the run's {a} (this call: {b})")),
+        _ => {}
+    }
 }
 
 impl TrainConfig {
@@ -657,6 +704,24 @@ mod tests {
             let err = resolve(TrainOptions { ref_noise_deg: Some(bad), ..options() }, None).expect_err("bad noise");
             assert!(err.to_string().contains("noise"), "{err}");
         }
+    }
+
+    /// Every setting the resume rule overrides is named with both values; what the call may change is not.
+    #[test]
+    fn a_resume_names_what_the_run_keeps_over_the_call() {
+        let saved = resolve(TrainOptions { envs: Some(8), ..options() }, None).expect("saved");
+        let same = TrainOptions { envs: Some(8), steps: Some(1 << 20), keep_checkpoints: Some(5), ..options() };
+        assert_eq!(same.kept_on_resume(&["cmu_07_01".to_string()], &saved), Vec::<String>::new());
+        let mut weights = BTreeMap::new();
+        weights.insert("contact_penalty".to_string(), 0.0);
+        let call = TrainOptions { envs: Some(16), dr: false, reward_weights: weights, ..options() };
+        let kept = call.kept_on_resume(&["cmu_07_01".to_string(), "cmu_02_01".to_string()], &saved);
+        let has = |needle: &str| kept.iter().any(|l| l.contains(needle));
+        assert!(has("ppo.num_envs: the run's 8 (this call: 16)"), "{kept:?}");
+        assert!(has("env.randomization."), "{kept:?}");
+        assert!(has("contact_penalty"), "{kept:?}");
+        assert!(has("motions: the run's 1 clip(s) (this call: 2)"), "{kept:?}");
+        assert!(!has("budget") && !has("keep_checkpoints"), "{kept:?}");
     }
 
     #[test]

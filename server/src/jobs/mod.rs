@@ -143,6 +143,9 @@ pub struct JobStatus {
     #[schema(value_type = Option<Object>)]
     pub report: Option<EvalReport>,
     pub error: Option<String>,
+    /// A resumed training: the run's own settings where the request's would differ (the resume rule keeps
+    /// the run's recipe), one `path: the run's A (this call: B)` each; empty otherwise.
+    pub kept: Vec<String>,
 }
 
 /// A job as listed.
@@ -333,12 +336,12 @@ impl Jobs {
             )));
         }
         let id = host.new_job_id();
-        let (kind, motions, run_dir) = match &spec {
+        let (kind, motions, run_dir, kept) = match &spec {
             JobSpec::Train(t) => {
-                let (motions, run_dir) = self.check_train(host, t)?;
-                ("train", motions, Some(run_dir))
+                let checked = self.check_train(host, t)?;
+                ("train", checked.motions, Some(checked.run_dir), checked.kept)
             }
-            JobSpec::Eval(e) => ("eval", spec::check_eval(host, e)?, None),
+            JobSpec::Eval(e) => ("eval", spec::check_eval(host, e)?, None, Vec::new()),
         };
         let checkpoint = match &spec {
             JobSpec::Eval(e) => e.checkpoint.clone(),
@@ -365,6 +368,7 @@ impl Jobs {
                 aps: Vec::new(),
                 report: None,
                 error: None,
+                kept,
             }),
             lines: Mutex::new(Vec::new()),
             cancel: Arc::new(AtomicBool::new(false)),
@@ -394,10 +398,10 @@ impl Jobs {
         Ok(job)
     }
 
-    fn check_train(&self, host: &impl JobHost, t: &TrainSpec) -> JobResult<(Vec<String>, PathBuf)> {
+    fn check_train(&self, host: &impl JobHost, t: &TrainSpec) -> JobResult<CheckedTrain> {
         host.robot(&t.options.robot)?;
         let motions = spec::motion_ids(host, &t.motions)?;
-        spec::train_config(host, t, &motions)?; // checks every option
+        let (_, kept) = spec::train_config(host, t, &motions)?; // checks every option
         let root = host.checkpoints_dir();
         let run_dir = match (&t.name, t.resume) {
             (Some(name), resume) => {
@@ -429,8 +433,15 @@ impl Jobs {
         if let Some(other) = self.writer_of(&run_dir) {
             return Err(JobError::Conflict(format!("job {} is already training into this checkpoint", other.id)));
         }
-        Ok((motions, run_dir))
+        Ok(CheckedTrain { motions, run_dir, kept })
     }
+}
+
+/// A training request that may start: its motions, its run directory and what a resume keeps of the run's own.
+struct CheckedTrain {
+    motions: Vec<String>,
+    run_dir: PathBuf,
+    kept: Vec<String>,
 }
 
 
@@ -543,8 +554,8 @@ mod tests {
             Err(JobError::Learn(LearnError::Invalid(e))) if e.contains("envs")
         ));
         assert!(matches!(jobs.check_train(&host, &with(json!({"robot": "h2"}))), Err(JobError::NotFound(_))));
-        let (motions, dir) = jobs.check_train(&host, &with(json!({"name": "fresh"}))).expect("a valid request");
-        assert_eq!((motions.as_slice(), dir), (["cmu_07_01".to_string()].as_slice(), host.checkpoints_dir().join("fresh")));
+        let checked = jobs.check_train(&host, &with(json!({"name": "fresh"}))).expect("a valid request");
+        assert_eq!((checked.motions.as_slice(), checked.run_dir), (["cmu_07_01".to_string()].as_slice(), host.checkpoints_dir().join("fresh")));
         assert!(jobs.list().is_empty(), "checking starts nothing");
     }
 
