@@ -611,18 +611,19 @@ impl TrainOptions {
     }
 
     /// What a resumed run keeps of its own where these options, in a new run, would give something else:
-    /// one line per setting, `path: the run's VALUE (this call: VALUE)`, empty when nothing differs or when
-    /// the options do not resolve. Budget, checkpointing and the data directory are the call's and never
+    /// `run` is the configuration [`Self::resolve`] gave for these options and `motions` (a resumed run's or
+    /// a new one's); one line per setting, `path: the run's VALUE (this call: VALUE)`, empty when nothing
+    /// differs (always for a new run) or when the options do not resolve. Budget, checkpointing and the data directory are the call's and never
     /// listed, nor the physics solver settings (no option: the run's are its robot's at its start); the
     /// motions are listed as counts. Front ends show these lines so that a flag the resume rule
     /// overrides (`--envs`, `--reward`, `--no-dr`, ...) is never ignored silently.
-    pub fn kept_on_resume(&self, motions: &[String], saved: &TrainConfig) -> Vec<String> {
-        let (Ok(fresh), Ok(resumed)) = (self.resolve(motions, None, None), self.resolve(motions, None, Some(saved))) else {
+    pub fn kept_on_resume(&self, motions: &[String], run: &TrainConfig) -> Vec<String> {
+        let Ok(fresh) = self.resolve(motions, None, None) else {
             return Vec::new();
         };
         let mut lines = Vec::new();
-        if fresh.motions != resumed.motions {
-            lines.push(format!("motions: the run's {} clip(s) (this call: {})", resumed.motions.len(), fresh.motions.len()));
+        if fresh.motions != run.motions {
+            lines.push(format!("motions: the run's {} clip(s) (this call: {})", run.motions.len(), fresh.motions.len()));
         }
         let value = |c: &TrainConfig| {
             let mut v = serde_json::to_value(c).unwrap_or_default();
@@ -637,7 +638,7 @@ impl TrainOptions {
             }
             v
         };
-        json_differences("", &value(&resumed), &value(&fresh), &mut lines);
+        json_differences("", &value(run), &value(&fresh), &mut lines);
         lines
     }
 }
@@ -710,12 +711,17 @@ mod tests {
     #[test]
     fn a_resume_names_what_the_run_keeps_over_the_call() {
         let saved = resolve(TrainOptions { envs: Some(8), ..options() }, None).expect("saved");
+        let kept_on_resume = |call: &TrainOptions, motions: &[String]| {
+            call.kept_on_resume(motions, &call.resolve(motions, None, Some(&saved)).expect("resumed"))
+        };
         let same = TrainOptions { envs: Some(8), steps: Some(1 << 20), keep_checkpoints: Some(5), ..options() };
-        assert_eq!(same.kept_on_resume(&["cmu_07_01".to_string()], &saved), Vec::<String>::new());
+        assert_eq!(kept_on_resume(&same, &["cmu_07_01".to_string()]), Vec::<String>::new());
+        let fresh = TrainOptions { envs: Some(16), ..options() };
+        assert_eq!(fresh.kept_on_resume(&["cmu_07_01".to_string()], &resolve(fresh.clone(), None).expect("new")), Vec::<String>::new());
         let mut weights = BTreeMap::new();
         weights.insert("contact_penalty".to_string(), 0.0);
         let call = TrainOptions { envs: Some(16), dr: false, reward_weights: weights, ..options() };
-        let kept = call.kept_on_resume(&["cmu_07_01".to_string(), "cmu_02_01".to_string()], &saved);
+        let kept = kept_on_resume(&call, &["cmu_07_01".to_string(), "cmu_02_01".to_string()]);
         let has = |needle: &str| kept.iter().any(|l| l.contains(needle));
         assert!(has("ppo.num_envs: the run's 8 (this call: 16)"), "{kept:?}");
         assert!(has("env.randomization."), "{kept:?}");

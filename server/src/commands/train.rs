@@ -77,8 +77,8 @@ pub fn train(data: &DataDir, args: &TrainArgs) -> Result<()> {
     let saved = if args.resume && has_checkpoint { Some(ictrl_learn::checkpoint::load(&args.out)?.config) } else { None };
     let options = TrainOptions::try_from(args)?;
     let config = options.resolve(&ids, Some(data.root().to_path_buf()), saved.as_ref())?;
-    if let Some(saved) = &saved {
-        let kept = options.kept_on_resume(&ids, saved);
+    if saved.is_some() {
+        let kept = options.kept_on_resume(&ids, &config);
         if !kept.is_empty() {
             eprintln!("resuming {}: the run keeps its own settings where this call's differ:", args.out.display());
             for line in kept {

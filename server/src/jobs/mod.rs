@@ -401,7 +401,8 @@ impl Jobs {
     fn check_train(&self, host: &impl JobHost, t: &TrainSpec) -> JobResult<CheckedTrain> {
         host.robot(&t.options.robot)?;
         let motions = spec::motion_ids(host, &t.motions)?;
-        let (_, kept) = spec::train_config(host, t, &motions)?; // checks every option
+        let config = spec::train_config(host, t, &motions)?; // checks every option
+        let kept = t.options.kept_on_resume(&motions, &config);
         let root = host.checkpoints_dir();
         let run_dir = match (&t.name, t.resume) {
             (Some(name), resume) => {

@@ -109,9 +109,8 @@ pub(super) fn motion_ids(host: &impl JobHost, spec: &MotionsSpec) -> JobResult<V
 }
 
 
-/// The training configuration of a job (every option checked; see [`TrainOptions::resolve`]) and, when it
-/// resumes a run, what the run keeps of its own over the request ([`TrainOptions::kept_on_resume`]).
-pub(super) fn train_config(host: &impl JobHost, t: &TrainSpec, motions: &[String]) -> JobResult<(TrainConfig, Vec<String>)> {
+/// The training configuration of a job (every option checked; see [`TrainOptions::resolve`]).
+pub(super) fn train_config(host: &impl JobHost, t: &TrainSpec, motions: &[String]) -> JobResult<TrainConfig> {
     // A run killed before its first checkpoint resumes as a new run; any other failure to read it is the answer.
     let saved = match (t.resume, &t.name) {
         (true, Some(name)) => match ictrl_learn::checkpoint::load(&host.checkpoints_dir().join(name)) {
@@ -121,10 +120,7 @@ pub(super) fn train_config(host: &impl JobHost, t: &TrainSpec, motions: &[String
         },
         _ => None,
     };
-    let saved = saved.map(|c| c.config);
-    let config = t.options.resolve(motions, Some(host.data_root().to_path_buf()), saved.as_ref())?;
-    let kept = saved.map(|s| t.options.kept_on_resume(motions, &s)).unwrap_or_default();
-    Ok((config, kept))
+    Ok(t.options.resolve(motions, Some(host.data_root().to_path_buf()), saved.as_ref().map(|c| &c.config))?)
 }
 
 pub(super) fn check_eval(host: &impl JobHost, e: &EvalSpec) -> JobResult<Vec<String>> {

@@ -27,7 +27,7 @@ pub(super) fn run_train(job: &Job, host: &impl JobHost, t: &TrainSpec, motions: 
     job.set_state(JobState::Running);
     let run_dir = job.run_dir.clone().ok_or_else(|| anyhow!("training job without a run directory"))?;
     let run_id = run_dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-    let (config, _) = train_config(host, t, motions).map_err(anyhow::Error::from)?;
+    let config = train_config(host, t, motions).map_err(anyhow::Error::from)?;
     let tracks = tracks(host, &t.options.robot, motions)?;
     let started = Instant::now();
     let (minutes, steps) = (t.options.minutes, t.options.steps);
