@@ -82,8 +82,9 @@ fn solver_settings_change_what_stand_measures() {
 #[test]
 fn bad_solver_and_training_options_are_refused_with_a_message() {
     let kl_dir = std::env::temp_dir().join(format!("ictrl-cli-kl-{}", std::process::id())).display().to_string();
-    let cases: [(&[&str], &str); 7] = [
+    let cases: [(&[&str], &str); 8] = [
         (&["stand", "--robot", "bruce", "--pgs-iterations", "0"], "--pgs-iterations must be between 1 and 64, got 0"),
+        (&["bench", "sim", "--robot", "bruce", "--steps", "0"], "--steps must be at least 1"),
         (&["stand", "--robot", "bruce", "--solver-iterations", "65"], "--solver-iterations must be between 1 and 64"),
         (&["bench", "env", "--robot", "bruce", "--solver-iterations", "0"], "--solver-iterations"),
         (
@@ -109,6 +110,16 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
         assert!(stderr(&o).contains(expected), "{args:?}: {}", stderr(&o));
     }
     assert!(!std::path::Path::new(&kl_dir).join("latest.json").exists(), "a refused run writes no checkpoint");
+}
+
+/// `bench sim --steps N` does exactly N steps per world (what instruction counts compare between builds).
+#[test]
+fn a_fixed_step_physics_benchmark_takes_exactly_its_steps() {
+    let o = ictrl(&["bench", "sim", "--robot", "bruce", "--envs", "2", "--steps", "75", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = json(&o);
+    assert_eq!(report["steps"], 150, "{report}");
+    assert!(report["sim_steps_per_s"].as_f64().is_some_and(|r| r > 0.0), "{report}");
 }
 
 /// The paper's setting for its comparison of methods, from the command line: an AMP run with a critic that

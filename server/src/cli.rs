@@ -470,6 +470,10 @@ pub enum BenchCommand {
         /// Wall-clock seconds to run (each variant, with `--multibody compare`).
         #[arg(long, default_value_t = 5.0)]
         seconds: f64,
+        /// Exactly this many physics steps per world (each variant) instead of `--seconds`: the same work
+        /// for every build and whatever else runs (scripts/instructions-per-step counts instructions so).
+        #[arg(long)]
+        steps: Option<u64>,
         #[command(flatten)]
         solver: SolverArgs,
         #[arg(long, value_enum, default_value_t = Multibody::Patched)]

@@ -83,31 +83,44 @@ pub struct SimBench {
     pub robot: String,
     pub envs: usize,
     pub threads: usize,
+    /// Physics steps taken, over all worlds.
+    pub steps: u64,
     /// Physics steps per second over all worlds.
     pub sim_steps_per_s: f64,
     pub sim_steps_per_s_per_core: f64,
 }
 
-/// Steps `envs` standing worlds in parallel (rayon, all cores) for about `seconds` of wall time.
-pub fn bench_sim(template: &Arc<RobotTemplate>, envs: usize, seconds: f64) -> Result<SimBench> {
+/// Steps `envs` standing worlds in parallel (rayon, all cores) for about `seconds` of wall time, or, with
+/// `steps`, exactly that many steps each (the same work whatever the machine's load, for instruction counts).
+pub fn bench_sim(template: &Arc<RobotTemplate>, envs: usize, seconds: f64, steps: Option<u64>) -> Result<SimBench> {
     let mut worlds = (0..envs.max(1)).map(|_| standing_world(template)).collect::<Result<Vec<_>>>()?;
     let threads = rayon::current_num_threads().min(worlds.len());
     let chunk = 60; // steps between clock checks
     let t0 = Instant::now();
-    let mut total: u64 = 0;
-    while t0.elapsed().as_secs_f64() < seconds {
+    let mut per_world: u64 = 0;
+    loop {
+        let n = match steps {
+            Some(total) => chunk.min(total - per_world),
+            None if t0.elapsed().as_secs_f64() < seconds => chunk,
+            None => 0,
+        };
+        if n == 0 {
+            break;
+        }
         worlds.par_iter_mut().for_each(|w| {
-            for _ in 0..chunk {
+            for _ in 0..n {
                 w.step();
             }
         });
-        total += (chunk * worlds.len()) as u64;
+        per_world += n;
     }
+    let total = per_world * worlds.len() as u64;
     let rate = total as f64 / t0.elapsed().as_secs_f64();
     Ok(SimBench {
         robot: template.robot.name().to_string(),
         envs: worlds.len(),
         threads,
+        steps: total,
         sim_steps_per_s: rate,
         sim_steps_per_s_per_core: rate / threads.max(1) as f64,
     })

@@ -85,12 +85,17 @@ pub fn sim(
     robot: &str,
     envs: usize,
     seconds: f64,
+    steps: Option<u64>,
     solver: &SolverArgs,
     multibody: Multibody,
     json: bool,
 ) -> Result<()> {
+    if steps == Some(0) {
+        bail!("--steps must be at least 1");
+    }
     let (seconds, template) = prepare(data, robot, envs, seconds, solver)?;
-    let runs = by_variant(multibody, seconds, |s| Ok(ictrl_sim::bench_sim(&template, envs, s)?), |r| r.sim_steps_per_s)?;
+    let runs =
+        by_variant(multibody, seconds, |s| Ok(ictrl_sim::bench_sim(&template, envs, s, steps)?), |r| r.sim_steps_per_s)?;
     if json {
         return print_runs_json(&runs, "sim_steps_per_s");
     }

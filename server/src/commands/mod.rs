@@ -53,8 +53,8 @@ pub fn run(cli: Cli) -> Result<()> {
             num_minibatches,
             json,
         })) => bench::train(&data()?, &robot, &motions, [envs, update_epochs, num_minibatches], iterations, json),
-        Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, solver, multibody, json })) => {
-            bench::sim(&data()?, &robot, envs, seconds, &solver, multibody, json)
+        Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, steps, solver, multibody, json })) => {
+            bench::sim(&data()?, &robot, envs, seconds, steps, &solver, multibody, json)
         }
         Some(Command::Serve(args)) => serve::run(data()?, &args),
         None => serve::run(data()?, &crate::cli::ServeArgs::default()),
