@@ -82,7 +82,7 @@ fn solver_settings_change_what_stand_measures() {
 #[test]
 fn bad_solver_and_training_options_are_refused_with_a_message() {
     let kl_dir = std::env::temp_dir().join(format!("ictrl-cli-kl-{}", std::process::id())).display().to_string();
-    let cases: [(&[&str], &str); 8] = [
+    let cases: [(&[&str], &str); 10] = [
         (&["stand", "--robot", "bruce", "--pgs-iterations", "0"], "--pgs-iterations must be between 1 and 64, got 0"),
         (&["bench", "sim", "--robot", "bruce", "--steps", "0"], "--steps must be at least 1"),
         (&["stand", "--robot", "bruce", "--solver-iterations", "65"], "--solver-iterations must be between 1 and 64"),
@@ -102,6 +102,14 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
         (
             &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--method", "gail"],
             "unknown method 'gail': ictrl, deepmimic or amp",
+        ),
+        (
+            &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--init-log-std", "-11"],
+            "init_log_std must be in [-10, 2], got -11",
+        ),
+        (
+            &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--hidden-layers", "0"],
+            "hidden_layers must be between 1 and 16, got 0",
         ),
     ];
     for (args, expected) in cases {

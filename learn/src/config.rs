@@ -425,6 +425,18 @@ pub struct TrainOptions {
     /// Minibatches per epoch (default 4).
     #[serde(default)]
     pub num_minibatches: Option<usize>,
+    /// Adam's learning rate, or the starting one with `desired_kl` (default 3e-4, at most 0.01).
+    #[serde(default)]
+    pub learning_rate: Option<f64>,
+    /// Hidden layers of the actor and of the critic (default 8, at most 16).
+    #[serde(default)]
+    pub hidden_layers: Option<usize>,
+    /// Units per hidden layer (default 256, at most 1024).
+    #[serde(default)]
+    pub hidden_size: Option<usize>,
+    /// The policy's initial `log σ` (default −2, in [−10, 2]).
+    #[serde(default)]
+    pub init_log_std: Option<f64>,
     /// Checkpoint every this many iterations (default 10).
     #[serde(default)]
     pub checkpoint_every: Option<u64>,
@@ -506,6 +518,12 @@ pub const MAX_OPTION_ENVS: usize = 256;
 pub const MAX_OPTION_NUM_STEPS: usize = 4096;
 /// Largest `update_epochs` a run may ask for.
 pub const MAX_OPTION_UPDATE_EPOCHS: usize = 64;
+/// Largest `hidden_layers` a run may ask for.
+pub const MAX_OPTION_HIDDEN_LAYERS: usize = 16;
+/// Largest `hidden_size` a run may ask for.
+pub const MAX_OPTION_HIDDEN_SIZE: usize = 1024;
+/// Largest `learning_rate` a run may ask for.
+pub const MAX_OPTION_LEARNING_RATE: f64 = 0.01;
 
 impl TrainOptions {
     /// Options for `robot` with every default and the given budget.
@@ -523,6 +541,10 @@ impl TrainOptions {
             num_steps: None,
             update_epochs: None,
             num_minibatches: None,
+            learning_rate: None,
+            hidden_layers: None,
+            hidden_size: None,
+            init_log_std: None,
             checkpoint_every: None,
             keep_checkpoints: None,
             rsi: None,
@@ -548,6 +570,15 @@ impl TrainOptions {
         bound("envs", self.envs, MAX_OPTION_ENVS)?;
         bound("num_steps", self.num_steps, MAX_OPTION_NUM_STEPS)?;
         bound("update_epochs", self.update_epochs, MAX_OPTION_UPDATE_EPOCHS)?;
+        bound("hidden_layers", self.hidden_layers, MAX_OPTION_HIDDEN_LAYERS)?;
+        bound("hidden_size", self.hidden_size, MAX_OPTION_HIDDEN_SIZE)?;
+        if let Some(lr) = self.learning_rate
+            && !(lr.is_finite() && lr > 0.0 && lr <= MAX_OPTION_LEARNING_RATE)
+        {
+            return Err(LearnError::Invalid(format!(
+                "learning_rate must be a positive number of at most {MAX_OPTION_LEARNING_RATE}, got {lr}"
+            )));
+        }
         let mut config = TrainConfig::new(&self.robot);
         config.motions = motions.to_vec();
         config.seed = self.seed;
@@ -570,6 +601,18 @@ impl TrainOptions {
         }
         if let Some(n) = self.num_minibatches {
             config.ppo.num_minibatches = n;
+        }
+        if let Some(lr) = self.learning_rate {
+            config.ppo.learning_rate = lr;
+        }
+        if let Some(n) = self.hidden_layers {
+            config.network.hidden_layers = n;
+        }
+        if let Some(n) = self.hidden_size {
+            config.network.hidden_size = n;
+        }
+        if let Some(s) = self.init_log_std {
+            config.network.init_log_std = s;
         }
         config.env.termination.end_on_root_deviation = self.end_on_root_deviation;
         let default_rsi = match self.method {
@@ -802,5 +845,40 @@ mod tests {
         assert_eq!((read.robot.as_str(), read.minutes, read.rsi, read.dr, read.seed), ("g1", Some(5.0), Some(0.5), true, 1));
         let err = serde_json::from_str::<TrainOptions>(r#"{"robot": "g1", "rsi_fraction": 0.5}"#).expect_err("unknown");
         assert!(err.to_string().contains("rsi_fraction"), "{err}");
+    }
+
+    /// The networks' shape, initial σ and learning rate are options of a new run, kept by a resumed one and
+    /// refused by name out of their ranges.
+    #[test]
+    fn network_and_learning_rate_options_shape_a_new_run_and_are_kept_on_resume() {
+        let call = TrainOptions {
+            hidden_layers: Some(3),
+            hidden_size: Some(128),
+            init_log_std: Some(-1.0),
+            learning_rate: Some(1e-4),
+            ..options()
+        };
+        let run = resolve(call.clone(), None).expect("new run");
+        assert_eq!((run.network.hidden_layers, run.network.hidden_size, run.network.init_log_std), (3, 128, -1.0));
+        assert_eq!(run.ppo.learning_rate, 1e-4);
+        assert_eq!((run.actor_config(10, 4).hidden_layers, run.critic_config(12).hidden_size), (3, 128));
+        let resumed = resolve(options(), Some(&run)).expect("resumed");
+        assert_eq!((resumed.network.clone(), resumed.ppo.learning_rate), (run.network.clone(), 1e-4));
+        let kept = options().kept_on_resume(&["cmu_07_01".to_string()], &resumed);
+        assert!(kept.iter().any(|l| l.contains("network.hidden_layers: the run's 3 (this call: 8)")), "{kept:?}");
+        assert!(kept.iter().any(|l| l.contains("ppo.learning_rate")), "{kept:?}");
+        for (bad, word) in [
+            (TrainOptions { hidden_layers: Some(0), ..options() }, "hidden_layers"),
+            (TrainOptions { hidden_layers: Some(17), ..options() }, "hidden_layers"),
+            (TrainOptions { hidden_size: Some(4096), ..options() }, "hidden_size"),
+            (TrainOptions { init_log_std: Some(f64::NAN), ..options() }, "init_log_std"),
+            (TrainOptions { init_log_std: Some(3.0), ..options() }, "init_log_std"),
+            (TrainOptions { learning_rate: Some(0.0), ..options() }, "learning_rate"),
+            (TrainOptions { learning_rate: Some(0.5), ..options() }, "learning_rate"),
+            (TrainOptions { learning_rate: Some(f64::INFINITY), ..options() }, "learning_rate"),
+        ] {
+            let err = resolve(bad, None).expect_err("out of range");
+            assert!(err.to_string().contains(word), "{word}: {err}");
+        }
     }
 }

@@ -278,6 +278,19 @@ pub struct TrainArgs {
     /// Minibatches per epoch (default 4; a new run's setting, kept on --resume).
     #[arg(long)]
     pub num_minibatches: Option<usize>,
+    /// Adam's learning rate, or the starting one with --desired-kl (default 3e-4; a new run's setting, kept
+    /// on --resume).
+    #[arg(long)]
+    pub learning_rate: Option<f64>,
+    /// Hidden layers of the actor and of the critic (default 8; a new run's setting, kept on --resume).
+    #[arg(long)]
+    pub hidden_layers: Option<usize>,
+    /// Units per hidden layer (default 256; a new run's setting, kept on --resume).
+    #[arg(long)]
+    pub hidden_size: Option<usize>,
+    /// The policy's initial log σ (default -2; a new run's setting, kept on --resume).
+    #[arg(long, allow_negative_numbers = true)]
+    pub init_log_std: Option<f64>,
     /// A reward weight replacing the method's default, by the term's key, e.g. `--reward contact_penalty=0`
     /// (an exponential term's ω, a penalty's λ; repeatable; a new run's setting, kept on --resume).
     #[arg(long = "reward", value_name = "KEY=WEIGHT", value_parser = parse_reward_weight)]
@@ -314,6 +327,10 @@ impl TryFrom<&TrainArgs> for ictrl_learn::TrainOptions {
             num_steps: a.num_steps,
             update_epochs: a.update_epochs,
             num_minibatches: a.num_minibatches,
+            learning_rate: a.learning_rate,
+            hidden_layers: a.hidden_layers,
+            hidden_size: a.hidden_size,
+            init_log_std: a.init_log_std,
             checkpoint_every: a.checkpoint_every,
             keep_checkpoints: a.keep_checkpoints,
             rsi: a.rsi,
