@@ -92,8 +92,8 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
             "--pgs-iterations",
         ),
         (
-            &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--desired-kl", "0"],
-            "desired_kl",
+            &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--desired-kl", "nan"],
+            "desired_kl must be a positive number, or 0 for a constant learning rate, got NaN",
         ),
         (
             &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--ref-noise-deg", "100"],

@@ -434,7 +434,7 @@ pub struct TrainOptions {
     /// Units per hidden layer (default 256, at most 1024).
     #[serde(default)]
     pub hidden_size: Option<usize>,
-    /// The policy's initial `log σ` (default −2, in [−10, 2]).
+    /// The policy's initial `log σ` (default −1, the recipe's; in [−10, 2]).
     #[serde(default)]
     pub init_log_std: Option<f64>,
     /// Checkpoint every this many iterations (default 10).
@@ -446,7 +446,8 @@ pub struct TrainOptions {
     /// Fraction of episodes started at a random frame instead of the scheduler's clip start (default 0).
     #[serde(default)]
     pub rsi: Option<f64>,
-    /// Adapt the learning rate to keep each update's KL near this (default: a constant learning rate).
+    /// Adapt the learning rate to keep each update's KL near this (default 0.01, the recipe's; 0: a constant
+    /// learning rate).
     #[serde(default)]
     pub desired_kl: Option<f64>,
     /// Reference noise in training: each episode draws σ uniformly from `[0, ref_noise_deg]` degrees for the
@@ -461,7 +462,7 @@ pub struct TrainOptions {
     pub privileged_critic: bool,
     /// Reward weights replacing the method's defaults, by the term's config key (`contact_penalty`,
     /// `joint`, ...): an exponential term's ω (its λ kept) or a penalty's λ (a new run's setting, kept on
-    /// resume).
+    /// resume). An I-CTRL run's contact penalty is the recipe's 0 unless given here (the paper's is 1).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub reward_weights: BTreeMap<String, f64>,
 }
@@ -525,6 +526,23 @@ pub const MAX_OPTION_HIDDEN_SIZE: usize = 1024;
 /// Largest `learning_rate` a run may ask for.
 pub const MAX_OPTION_LEARNING_RATE: f64 = 0.01;
 
+/// The project's training recipe: where a new run of any front end (`ictrl train`, the jobs API, the
+/// browser) starts from other values than [`TrainConfig::new`], which keeps the paper's rewards and CleanRL's
+/// PPO. Each was measured against that configuration (docs/DESIGN.md §8, the README's "The paper's
+/// baselines" and "Library policies"): with 8 × 256 networks a constant 3e-4 makes most updates stop after one
+/// epoch on the KL guard, the paper's contact penalty slowed every robot's library run from its first million
+/// samples, and σ₀ = e⁻² explored too little to learn a whole clip without the scheduler. An option given in
+/// the call replaces each; a resumed run keeps its own.
+pub mod recipe {
+    /// KL the adaptive learning rate aims at (`desired_kl`; an option of 0 asks for the constant rate).
+    pub const DESIRED_KL: f64 = 0.01;
+    /// The policy's initial `log σ` (`init_log_std`).
+    pub const INIT_LOG_STD: f64 = -1.0;
+    /// I-CTRL's contact penalty λ (`reward_weights.contact_penalty`; the paper's is 1). DeepMimic's and AMP's
+    /// rewards have no contact term.
+    pub const CONTACT_PENALTY: f64 = 0.0;
+}
+
 impl TrainOptions {
     /// Options for `robot` with every default and the given budget.
     pub fn new(robot: &str, budget: Budget) -> Self {
@@ -579,6 +597,13 @@ impl TrainOptions {
                 "learning_rate must be a positive number of at most {MAX_OPTION_LEARNING_RATE}, got {lr}"
             )));
         }
+        if let Some(kl) = self.desired_kl
+            && !(kl.is_finite() && kl >= 0.0)
+        {
+            return Err(LearnError::Invalid(format!(
+                "desired_kl must be a positive number, or 0 for a constant learning rate, got {kl}"
+            )));
+        }
         let mut config = TrainConfig::new(&self.robot);
         config.motions = motions.to_vec();
         config.seed = self.seed;
@@ -611,9 +636,7 @@ impl TrainOptions {
         if let Some(n) = self.hidden_size {
             config.network.hidden_size = n;
         }
-        if let Some(s) = self.init_log_std {
-            config.network.init_log_std = s;
-        }
+        config.network.init_log_std = self.init_log_std.unwrap_or(recipe::INIT_LOG_STD);
         config.env.termination.end_on_root_deviation = self.end_on_root_deviation;
         let default_rsi = match self.method {
             Method::Ictrl => 0.0,
@@ -631,11 +654,20 @@ impl TrainOptions {
                 1.0
             }
         };
+        if self.method == Method::Ictrl {
+            config.env.rewards.set_weight("contact_penalty", recipe::CONTACT_PENALTY).map_err(LearnError::Invalid)?;
+        }
         for (key, &w) in &self.reward_weights {
             config.env.rewards.set_weight(key, w).map_err(LearnError::Invalid)?;
         }
         config.aps.rsi_fraction = self.rsi.or(saved.map(|c| c.aps.rsi_fraction)).unwrap_or(default_rsi);
-        config.ppo.desired_kl = self.desired_kl.or(saved.and_then(|c| c.ppo.desired_kl));
+        // 0 asks for the constant learning rate; not given, a resumed run keeps its own, a new one the recipe's.
+        config.ppo.desired_kl = match (self.desired_kl, saved) {
+            (Some(kl), _) if kl == 0.0 => None,
+            (Some(kl), _) => Some(kl),
+            (None, Some(saved)) => saved.ppo.desired_kl,
+            (None, None) => Some(recipe::DESIRED_KL),
+        };
         config.env.ref_noise_max_deg = self.ref_noise_deg.or(saved.map(|c| c.env.ref_noise_max_deg)).unwrap_or(0.0);
         config.budget = Budget { minutes: self.minutes, steps: self.steps };
         if let Some(k) = self.checkpoint_every {
@@ -735,13 +767,20 @@ mod tests {
     #[test]
     fn choices_not_given_keep_the_resumed_run_s_and_bad_ones_are_refused() {
         let fresh = resolve(options(), None).expect("fresh");
-        assert_eq!((fresh.aps.rsi_fraction, fresh.ppo.desired_kl, fresh.env.ref_noise_max_deg), (0.0, None, 0.0));
+        assert_eq!((fresh.aps.rsi_fraction, fresh.ppo.desired_kl, fresh.env.ref_noise_max_deg), (0.0, Some(0.01), 0.0));
         let noisy =
-            resolve(TrainOptions { ref_noise_deg: Some(5.0), rsi: Some(0.5), desired_kl: Some(0.01), ..options() }, None)
+            resolve(TrainOptions { ref_noise_deg: Some(5.0), rsi: Some(0.5), desired_kl: Some(0.02), ..options() }, None)
                 .expect("noisy");
-        assert_eq!((noisy.aps.rsi_fraction, noisy.ppo.desired_kl, noisy.env.ref_noise_max_deg), (0.5, Some(0.01), 5.0));
+        assert_eq!((noisy.aps.rsi_fraction, noisy.ppo.desired_kl, noisy.env.ref_noise_max_deg), (0.5, Some(0.02), 5.0));
         let resumed = resolve(options(), Some(&noisy)).expect("resumed");
-        assert_eq!((resumed.aps.rsi_fraction, resumed.ppo.desired_kl, resumed.env.ref_noise_max_deg), (0.5, Some(0.01), 5.0));
+        assert_eq!((resumed.aps.rsi_fraction, resumed.ppo.desired_kl, resumed.env.ref_noise_max_deg), (0.5, Some(0.02), 5.0));
+        let constant = resolve(TrainOptions { desired_kl: Some(0.0), ..options() }, Some(&noisy)).expect("constant");
+        assert_eq!(constant.ppo.desired_kl, None);
+        assert_eq!(resolve(options(), Some(&constant)).expect("kept").ppo.desired_kl, None);
+        for bad in [f64::NAN, -0.01] {
+            let err = resolve(TrainOptions { desired_kl: Some(bad), ..options() }, None).expect_err("bad kl");
+            assert!(err.to_string().contains("desired_kl"), "{err}");
+        }
         let changed = resolve(TrainOptions { ref_noise_deg: Some(0.0), ..options() }, Some(&noisy)).expect("changed");
         assert_eq!(changed.env.ref_noise_max_deg, 0.0);
         for bad in [f64::NAN, -1.0, 91.0] {
@@ -762,7 +801,7 @@ mod tests {
         let fresh = TrainOptions { envs: Some(16), ..options() };
         assert_eq!(fresh.kept_on_resume(&["cmu_07_01".to_string()], &resolve(fresh.clone(), None).expect("new")), Vec::<String>::new());
         let mut weights = BTreeMap::new();
-        weights.insert("contact_penalty".to_string(), 0.0);
+        weights.insert("contact_penalty".to_string(), 1.0);
         let call = TrainOptions { envs: Some(16), dr: false, reward_weights: weights, ..options() };
         let kept = kept_on_resume(&call, &["cmu_07_01".to_string(), "cmu_02_01".to_string()]);
         let has = |needle: &str| kept.iter().any(|l| l.contains(needle));
@@ -854,12 +893,12 @@ mod tests {
         let call = TrainOptions {
             hidden_layers: Some(3),
             hidden_size: Some(128),
-            init_log_std: Some(-1.0),
+            init_log_std: Some(-1.5),
             learning_rate: Some(1e-4),
             ..options()
         };
         let run = resolve(call.clone(), None).expect("new run");
-        assert_eq!((run.network.hidden_layers, run.network.hidden_size, run.network.init_log_std), (3, 128, -1.0));
+        assert_eq!((run.network.hidden_layers, run.network.hidden_size, run.network.init_log_std), (3, 128, -1.5));
         assert_eq!(run.ppo.learning_rate, 1e-4);
         assert_eq!((run.actor_config(10, 4).hidden_layers, run.critic_config(12).hidden_size), (3, 128));
         let resumed = resolve(options(), Some(&run)).expect("resumed");
@@ -880,5 +919,37 @@ mod tests {
             let err = resolve(bad, None).expect_err("out of range");
             assert!(err.to_string().contains(word), "{word}: {err}");
         }
+    }
+
+    /// A new run of any front end starts from the recipe, not from `TrainConfig::new`; each of its choices
+    /// yields to the call's option; a run resumed from a file trained otherwise keeps its own.
+    #[test]
+    fn a_new_run_starts_from_the_recipe_and_an_older_run_keeps_its_own() {
+        let paper = TrainConfig::new("bruce");
+        let contact = |c: &TrainConfig| serde_json::to_value(c.env.rewards).expect("json")["contact_penalty"].as_f64();
+        let run = resolve(options(), None).expect("new run");
+        assert_eq!((run.ppo.desired_kl, run.network.init_log_std), (Some(recipe::DESIRED_KL), recipe::INIT_LOG_STD));
+        assert_eq!(contact(&run), Some(recipe::CONTACT_PENALTY));
+        assert_eq!((paper.ppo.desired_kl, paper.network.init_log_std, contact(&paper)), (None, -2.0, Some(1.0)));
+        // Everything else is TrainConfig::new's.
+        let mut same = run.clone();
+        same.ppo.desired_kl = paper.ppo.desired_kl;
+        same.network.init_log_std = paper.network.init_log_std;
+        same.env.rewards = paper.env.rewards.clone();
+        same.motions = paper.motions.clone();
+        same.budget = paper.budget.clone();
+        assert_eq!(serde_json::to_value(&same).expect("json"), serde_json::to_value(&paper).expect("json"));
+
+        let mut weights = BTreeMap::new();
+        weights.insert("contact_penalty".to_string(), 1.0);
+        let literal = TrainOptions { desired_kl: Some(0.0), init_log_std: Some(-2.0), reward_weights: weights, ..options() };
+        let literal = resolve(literal, None).expect("the paper's");
+        assert_eq!((literal.ppo.desired_kl, literal.network.init_log_std, contact(&literal)), (None, -2.0, Some(1.0)));
+        let resumed = resolve(options(), Some(&literal)).expect("resumed");
+        assert_eq!((resumed.ppo.desired_kl, resumed.network.init_log_std, contact(&resumed)), (None, -2.0, Some(1.0)));
+
+        let dm = resolve(TrainOptions { method: Method::Deepmimic, ..options() }, None).expect("deepmimic");
+        assert_eq!((dm.ppo.desired_kl, dm.network.init_log_std), (Some(recipe::DESIRED_KL), recipe::INIT_LOG_STD));
+        assert_eq!(dm.env.rewards, RewardConfig::deepmimic());
     }
 }

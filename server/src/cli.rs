@@ -247,8 +247,8 @@ pub struct TrainArgs {
     /// --resume the run's own value unless given).
     #[arg(long)]
     pub rsi: Option<f64>,
-    /// Adapt the learning rate to keep each update's KL near this (rsl_rl's rule; default: constant
-    /// learning rate; on --resume the run's own setting unless given).
+    /// Adapt the learning rate to keep each update's KL near this (rsl_rl's rule; default 0.01, the
+    /// project's recipe; 0: a constant learning rate; on --resume the run's own setting unless given).
     #[arg(long)]
     pub desired_kl: Option<f64>,
     /// Reference noise during training: every episode draws σ uniformly from [0, X] degrees for the Gaussian
@@ -288,11 +288,12 @@ pub struct TrainArgs {
     /// Units per hidden layer (default 256; a new run's setting, kept on --resume).
     #[arg(long)]
     pub hidden_size: Option<usize>,
-    /// The policy's initial log σ (default -2; a new run's setting, kept on --resume).
+    /// The policy's initial log σ (default -1, the project's recipe; a new run's setting, kept on --resume).
     #[arg(long, allow_negative_numbers = true)]
     pub init_log_std: Option<f64>,
-    /// A reward weight replacing the method's default, by the term's key, e.g. `--reward contact_penalty=0`
-    /// (an exponential term's ω, a penalty's λ; repeatable; a new run's setting, kept on --resume).
+    /// A reward weight replacing the method's default, by the term's key, e.g. `--reward contact_penalty=1`
+    /// for the paper's contact penalty (the recipe's is 0; an exponential term's ω, a penalty's λ; repeatable;
+    /// a new run's setting, kept on --resume).
     #[arg(long = "reward", value_name = "KEY=WEIGHT", value_parser = parse_reward_weight)]
     pub reward_weights: Vec<(String, f64)>,
 }
