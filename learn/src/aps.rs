@@ -21,6 +21,13 @@
 //! - Only `P_i` is recomputed at a completion, as Algorithm 1 line 12 says; other priorities keep the
 //!   value of their last completion (never-completed motions keep 0). [`ApsConfig::recompute_all`]
 //!   recomputes every `P_j = 1 − N_j / max(N)` instead, so that rarely completed motions are preferred.
+//! - A failed episode retries the same clip (Algorithm 1). Over a library this is absorbing: an environment
+//!   leaves a motion only by completing it, so the environments gather on the motions the policy cannot yet
+//!   complete, and the ones it has learned are seldom played again (BRUCE's library run, after 11.6 M samples:
+//!   58 of its 64 environments on the 9 motions never completed, 6 on the other 25). With
+//!   [`ApsConfig::redraw_on_failure`] a failed episode's environment draws its next motion by the priorities
+//!   instead; it needs `recompute_all`, since Algorithm 1 leaves a never-completed motion at priority 0, the
+//!   least likely draw. A motion's clip `S_j` keeps its progress either way.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -47,11 +54,14 @@ pub struct ApsConfig {
     /// trains every episode from the same `S_j` and a policy learns the clip one stride at a time; random
     /// starts let it practise every part of the clip at once.
     pub rsi_fraction: f64,
+    /// After a failed episode the environment draws its next motion by the priorities instead of retrying
+    /// the same clip (default false, Algorithm 1 as written; ours). Requires `recompute_all`.
+    pub redraw_on_failure: bool,
 }
 
 impl Default for ApsConfig {
     fn default() -> Self {
-        Self { epsilon: 0.1, recompute_all: false, random_start: true, rsi_fraction: 0.0 }
+        Self { epsilon: 0.1, recompute_all: false, random_start: true, rsi_fraction: 0.0, redraw_on_failure: false }
     }
 }
 
@@ -62,6 +72,13 @@ impl ApsConfig {
         }
         if !(self.rsi_fraction.is_finite() && (0.0..=1.0).contains(&self.rsi_fraction)) {
             return Err(LearnError::Invalid(format!("rsi_fraction must be between 0 and 1, got {}", self.rsi_fraction)));
+        }
+        if self.redraw_on_failure && !self.recompute_all {
+            return Err(LearnError::Invalid(
+                "APS redraw_on_failure needs recompute_all: without it a motion never completed keeps priority 0 \
+                 and is drawn least"
+                    .into(),
+            ));
         }
         Ok(())
     }
@@ -187,12 +204,18 @@ impl Aps {
         }
     }
 
-    /// Changes the share of random-start episodes (e.g. when a resumed run adds them).
-    pub fn set_rsi_fraction(&mut self, fraction: f64) -> Result<()> {
-        let config = ApsConfig { rsi_fraction: fraction, ..self.config.clone() };
+    /// Replaces the options (a resumed run may change the share of random starts and the redraw rule); the
+    /// counts, priorities and clips stay.
+    pub fn set_config(&mut self, config: ApsConfig) -> Result<()> {
         config.validate()?;
         self.config = config;
         Ok(())
+    }
+
+    /// The motion an environment plays after a failed episode of motion `i`: `i` again (Algorithm 1), or a
+    /// new draw with [`ApsConfig::redraw_on_failure`].
+    pub fn after_failure(&mut self, i: usize) -> usize {
+        if self.config.redraw_on_failure { self.sample() } else { i }
     }
 
     /// Samples a motion with probability proportional to `P_j + ε`.
@@ -233,6 +256,11 @@ impl Aps {
         }
     }
 
+    /// Whether motion `i` was ever completed (`N_i > 0`).
+    pub fn completed(&self, i: usize) -> bool {
+        self.motions[i].completions > 0
+    }
+
     /// Sum of `N_j` and means of `P_j` and of `S_j / len_j` (for the metrics log).
     pub fn summary(&self) -> (u64, f64, f64) {
         let n = self.motions.len().max(1) as f64;
@@ -258,7 +286,8 @@ mod tests {
         for _ in 0..200 {
             assert_eq!(aps.episode_start(0), (s, false), "rsi 0: always the APS clip");
         }
-        aps.set_rsi_fraction(1.0).expect("rsi 1");
+        let rsi = |f: f64| ApsConfig { rsi_fraction: f, ..ApsConfig::default() };
+        aps.set_config(rsi(1.0)).expect("rsi 1");
         let starts: Vec<usize> = (0..2000).map(|_| aps.episode_start(0)).map(|(f, rsi)| {
             assert!(rsi);
             f
@@ -266,10 +295,10 @@ mod tests {
         assert!(starts.iter().all(|&f| f < 99), "a start leaves a frame to track");
         assert!(starts.iter().min() < Some(&10) && starts.iter().max() > Some(&89), "spread over the motion");
         assert_eq!(aps.start_frame(0), s, "S unchanged");
-        aps.set_rsi_fraction(0.5).expect("rsi 0.5");
+        aps.set_config(rsi(0.5)).expect("rsi 0.5");
         let random = (0..4000).filter(|_| aps.episode_start(0).1).count();
         assert!((1800..2200).contains(&random), "about half: {random}");
-        assert!(aps.set_rsi_fraction(1.5).is_err() && aps.set_rsi_fraction(f64::NAN).is_err());
+        assert!(aps.set_config(rsi(1.5)).is_err() && aps.set_config(rsi(f64::NAN)).is_err());
     }
 
     #[test]
@@ -380,6 +409,29 @@ mod tests {
         aps.on_clip_end(0, 0);
         let p: Vec<f64> = aps.motions().iter().map(|m| m.priority).collect();
         assert_eq!(p, vec![0.5, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn a_failed_episode_retries_its_motion_unless_redraw_is_on() {
+        let mut aps = Aps::new(&motions(&[30; 4]), ApsConfig::default(), 4).expect("aps");
+        assert!((0..100).all(|_| aps.after_failure(2) == 2), "Algorithm 1: the same motion again");
+        // Motions 0, 1 and 3 completed often, 2 never: redrawn environments go mostly to motion 2.
+        let cfg = ApsConfig { recompute_all: true, redraw_on_failure: true, random_start: false, ..Default::default() };
+        let mut aps = Aps::new(&motions(&[30; 4]), cfg, 4).expect("aps");
+        for i in [0, 1, 3, 0, 1, 3, 0, 1, 3] {
+            assert!(matches!(aps.on_clip_end(i, 0), ClipEnd::Completed { .. }));
+        }
+        assert!(aps.completed(0) && !aps.completed(2));
+        let mut counts = [0usize; 4];
+        for _ in 0..4000 {
+            counts[aps.after_failure(0)] += 1;
+        }
+        // Weights P + ε: 0.1, 0.1, 1.1, 0.1.
+        assert!(counts[2] > 2 * (counts[0] + counts[1] + counts[3]), "{counts:?}");
+        assert!(counts.iter().all(|&c| c > 0), "every motion still drawn: {counts:?}");
+        let lone = ApsConfig { redraw_on_failure: true, ..Default::default() };
+        let err = Aps::new(&motions(&[30]), lone, 0).expect_err("redraw without recompute_all");
+        assert!(err.to_string().contains("recompute_all"), "{err}");
     }
 
     #[test]

@@ -457,6 +457,11 @@ pub struct TrainOptions {
     /// End training episodes when the root strays beyond the success radius (default off).
     #[serde(default)]
     pub end_on_root_deviation: bool,
+    /// After a failed episode the environment draws its next motion by the scheduler's priorities, every
+    /// priority recomputed at each completion, instead of retrying the same clip (default false, the paper's
+    /// Algorithm 1; see [`ApsConfig::redraw_on_failure`]). Not given, a resumed run keeps its own.
+    #[serde(default)]
+    pub aps_redraw: Option<bool>,
     /// The critic sees privileged state (default); false: it sees what the actor sees.
     #[serde(default = "yes")]
     pub privileged_critic: bool,
@@ -569,6 +574,7 @@ impl TrainOptions {
             desired_kl: None,
             ref_noise_deg: None,
             end_on_root_deviation: false,
+            aps_redraw: None,
             privileged_critic: true,
             reward_weights: BTreeMap::new(),
         }
@@ -661,6 +667,9 @@ impl TrainOptions {
             config.env.rewards.set_weight(key, w).map_err(LearnError::Invalid)?;
         }
         config.aps.rsi_fraction = self.rsi.or(saved.map(|c| c.aps.rsi_fraction)).unwrap_or(default_rsi);
+        let saved_aps = saved.map(|c| &c.aps);
+        config.aps.redraw_on_failure = self.aps_redraw.or(saved_aps.map(|a| a.redraw_on_failure)).unwrap_or(false);
+        config.aps.recompute_all = config.aps.redraw_on_failure || saved_aps.is_some_and(|a| a.recompute_all);
         // 0 asks for the constant learning rate; not given, a resumed run keeps its own, a new one the recipe's.
         config.ppo.desired_kl = match (self.desired_kl, saved) {
             (Some(kl), _) if kl == 0.0 => None,
@@ -736,11 +745,16 @@ fn json_differences(path: &str, run: &serde_json::Value, call: &serde_json::Valu
 
 impl TrainConfig {
     /// This saved run continued with what `call` may change (the resume rule of [`TrainOptions::resolve`]):
-    /// budget, checkpointing, data directory, random-start fraction, adaptive learning rate and reference
-    /// noise from `call`, everything else from `self`.
+    /// budget, checkpointing, data directory, random-start fraction, the scheduler's redraw rule, adaptive
+    /// learning rate and reference noise from `call`, everything else from `self`.
     pub fn resumed_with(&self, call: &TrainConfig) -> TrainConfig {
         TrainConfig {
-            aps: ApsConfig { rsi_fraction: call.aps.rsi_fraction, ..self.aps.clone() },
+            aps: ApsConfig {
+                rsi_fraction: call.aps.rsi_fraction,
+                redraw_on_failure: call.aps.redraw_on_failure,
+                recompute_all: call.aps.recompute_all,
+                ..self.aps.clone()
+            },
             env: EnvConfig { ref_noise_max_deg: call.env.ref_noise_max_deg, ..self.env.clone() },
             ppo: PpoConfig { desired_kl: call.ppo.desired_kl, ..self.ppo.clone() },
             budget: call.budget.clone(),
@@ -762,6 +776,20 @@ mod tests {
 
     fn resolve(o: TrainOptions, saved: Option<&TrainConfig>) -> Result<TrainConfig> {
         o.resolve(&["cmu_07_01".to_string()], None, saved)
+    }
+
+    #[test]
+    fn the_redraw_rule_is_off_by_default_set_by_its_option_and_kept_on_resume() {
+        let fresh = resolve(options(), None).expect("fresh");
+        assert_eq!((fresh.aps.redraw_on_failure, fresh.aps.recompute_all), (false, false), "Algorithm 1");
+        let redraw = resolve(TrainOptions { aps_redraw: Some(true), ..options() }, None).expect("redraw");
+        assert_eq!((redraw.aps.redraw_on_failure, redraw.aps.recompute_all), (true, true));
+        let kept = resolve(options(), Some(&redraw)).expect("kept");
+        assert_eq!((kept.aps.redraw_on_failure, kept.aps.recompute_all), (true, true));
+        let added = resolve(TrainOptions { aps_redraw: Some(true), ..options() }, Some(&fresh)).expect("added");
+        assert_eq!((added.aps.redraw_on_failure, added.aps.recompute_all), (true, true), "a resume may turn it on");
+        let off = resolve(TrainOptions { aps_redraw: Some(false), ..options() }, Some(&redraw)).expect("off");
+        assert!(!off.aps.redraw_on_failure && off.aps.recompute_all, "off again: priorities stay recomputed");
     }
 
     #[test]

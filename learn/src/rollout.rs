@@ -217,7 +217,8 @@ impl TrainEnvs {
                 success: report.success,
             });
             if end.is_failure() {
-                // Algorithm 1: nothing changes on failure; the same clip is tried again.
+                // Algorithm 1: nothing changes on failure; the same clip is tried again (unless redrawn).
+                slot.motion = self.aps.after_failure(slot.motion);
             } else {
                 batch.final_critic_obs[e] = Some(out.critic_obs);
                 if slot.random_start {

@@ -10,9 +10,10 @@
 //!   iteration.
 //! - `resume`: continue the run in `out_dir` from its latest checkpoint (step counter, APS, normalisers,
 //!   optimizer, random streams). The saved config is used, except `budget`, `checkpoint_every`,
-//!   `keep_checkpoints`, `data_dir`, `aps.rsi_fraction`, `ppo.desired_kl` and `env.ref_noise_max_deg`, which come
-//!   from `config` (so a resumed run can add random-start episodes, an adaptive learning rate or reference
-//!   noise); robot and motions must match.
+//!   `keep_checkpoints`, `data_dir`, `aps.rsi_fraction`, `aps.redraw_on_failure` with `aps.recompute_all`,
+//!   `ppo.desired_kl` and `env.ref_noise_max_deg`, which come from `config` (so a resumed run can add
+//!   random-start episodes, the scheduler's redraw rule, an adaptive learning rate or reference noise);
+//!   robot and motions must match.
 //!   Without `resume`, `out_dir` must not hold a run yet. A directory whose run died before its first
 //!   checkpoint holds no run: it can be started again, with or without `resume`.
 //! - `cancel`: raise it (Ctrl-C, the server's cancel) to stop within about a second; the run writes a
@@ -57,7 +58,8 @@ pub struct IterationLog {
     /// `losses/old_approx_kl`, `losses/approx_kl`, `losses/clipfrac`, `losses/explained_variance`,
     /// `losses/grad_norm`, `reward/<term>` (mean per step) and `reward/total`, `train/living_rate` and
     /// `train/success_rate` (over episodes finished in the iteration), `train/episodes`,
-    /// `aps/completions`, `aps/mean_priority`, `aps/mean_start_frac`, `perf/rollout_s` (of which `perf/env_s` and `perf/inference_s`), `perf/learner_s`,
+    /// `aps/completions`, `aps/mean_priority`, `aps/mean_start_frac`, `aps/envs_on_uncompleted` (the share of
+    /// environments playing a motion never completed), `perf/rollout_s` (of which `perf/env_s` and `perf/inference_s`), `perf/learner_s`,
     /// `perf/learner_ms_per_minibatch`,
     /// `perf/iteration_SPS`; in an AMP run also `amp/loss`, `amp/grad_penalty`, `amp/d_reference`,
     /// `amp/d_policy` (the discriminator's update) and `reward/amp_style` (the mean style reward per step,
@@ -175,7 +177,7 @@ pub fn train_with(
             &run_config.critic_config(critic_dim),
         )?;
         let mut aps = Aps::from_state(ckpt.state.aps.clone(), &motions)?;
-        aps.set_rsi_fraction(run_config.aps.rsi_fraction)?;
+        aps.set_config(run_config.aps.clone())?;
         metrics::truncate(out_dir, ckpt.state.iteration)?;
         (run_config, ppo, aps, ckpt.state, Some(ckpt.dir))
     } else {
@@ -403,6 +405,9 @@ fn iteration_log(
     put("aps/completions", completions as f64);
     put("aps/mean_priority", priority);
     put("aps/mean_start_frac", start);
+    let on = envs.env_motions();
+    let uncompleted = on.iter().filter(|&&i| !envs.aps().completed(i)).count();
+    put("aps/envs_on_uncompleted", uncompleted as f64 / on.len().max(1) as f64);
     put("perf/rollout_s", stats.rollout_s);
     put("perf/env_s", stats.env_s);
     put("perf/inference_s", stats.inference_s);

@@ -48,6 +48,7 @@ fn smoke_two_iterations_log_every_metric_and_write_a_loadable_checkpoint() {
         "reward/total",
         "train/episodes",
         "aps/completions",
+        "aps/envs_on_uncompleted",
         "perf/rollout_s",
         "perf/learner_s",
     ] {
@@ -107,10 +108,12 @@ fn resume_continues_steps_metrics_and_the_scheduler() {
         train(quick_config("bruce", 3), tracks(), &out, true, no_cancel(), |_| panic!("no iteration")).expect("noop");
     assert_eq!((again.iterations, again.global_step), (3, 384));
 
-    // Resuming with a larger budget continues the counters and the APS state.
+    // Resuming with a larger budget continues the counters and the APS state; the redraw rule may be added.
+    assert!(!saved.state.aps.config.redraw_on_failure);
+    let mut more = quick_config("bruce", 5);
+    (more.aps.redraw_on_failure, more.aps.recompute_all) = (true, true);
     let mut logs = Vec::new();
-    let second =
-        train(quick_config("bruce", 5), tracks(), &out, true, no_cancel(), |l| logs.push(l.clone())).expect("resume");
+    let second = train(more, tracks(), &out, true, no_cancel(), |l| logs.push(l.clone())).expect("resume");
     assert_eq!(second.iterations, 5);
     assert_eq!(second.global_step, 5 * 128);
     assert_eq!(logs.first().map(|l| (l.iteration, l.global_step)), Some((4, 512)));
@@ -123,6 +126,8 @@ fn resume_continues_steps_metrics_and_the_scheduler() {
     assert_eq!(lines.iter().map(|l| l.iteration).collect::<Vec<_>>(), vec![1, 2, 3, 4, 5]);
     let resumed = checkpoint::load(&out).expect("checkpoint");
     assert!(resumed.state.episodes_started > saved.state.episodes_started);
+    assert!(resumed.state.aps.config.redraw_on_failure && resumed.state.aps.config.recompute_all);
+    assert!(resumed.config.aps.redraw_on_failure, "the run's config records it");
     assert!(resumed.state.elapsed_s > saved.state.elapsed_s);
     // Only the newest `keep_checkpoints` (2) complete checkpoints remain, and no staging leftovers.
     let mut dirs: Vec<String> = std::fs::read_dir(&out)

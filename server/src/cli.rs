@@ -260,6 +260,12 @@ pub struct TrainArgs {
     /// the reference, so that reaching a clip's end means tracking it (a new run's setting, kept on --resume).
     #[arg(long)]
     pub end_on_root_deviation: bool,
+    /// true: after a failed episode the environment draws its next motion by the scheduler's priorities
+    /// (each recomputed as 1 − N/max N at every completion) instead of retrying the same clip, the paper's
+    /// rule, under which the environments gather on the motions not yet completed. Default false; on
+    /// --resume the run's own unless given.
+    #[arg(long, value_name = "BOOL")]
+    pub aps_redraw: Option<bool>,
     /// Complete checkpoints kept in the run directory (default 2).
     #[arg(long)]
     pub keep_checkpoints: Option<usize>,
@@ -338,6 +344,7 @@ impl TryFrom<&TrainArgs> for ictrl_learn::TrainOptions {
             desired_kl: a.desired_kl,
             ref_noise_deg: a.ref_noise_deg,
             end_on_root_deviation: a.end_on_root_deviation,
+            aps_redraw: a.aps_redraw,
             reward_weights: a.reward_weights.iter().cloned().collect(),
         })
     }
