@@ -315,6 +315,7 @@ fn bad_job_requests_get_documented_errors() {
         (json!({"delta": {"legs_deg": -3.0, "torso_deg": 30.0, "arms_deg": 10.0}}), 400),
         (json!({"delta": {"legs_deg": 200.0, "torso_deg": 30.0, "arms_deg": 10.0}}), 400),
         (json!({"ref_noise_deg": 100.0}), 400),
+        (json!({"aps_redraw": "yes"}), 400),
         (json!({"steps": null}), 400),
         (json!({"minutes": -1.0}), 400),
         (json!({"name": "../escape"}), 400),

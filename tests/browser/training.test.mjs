@@ -48,6 +48,9 @@ describe('training dashboard', () => {
     await page.fill('#job-delta-legs', '25');
     // training with reference noise: each episode draws σ from [0, 4°]
     await page.fill('#job-ref-noise', '4');
+    // failed episodes redraw their motion (the scheduler's option; off by default)
+    assert.ok(!(await page.isChecked('#job-aps-redraw')));
+    await page.check('#job-aps-redraw');
     const before = await page.textContent('#job-form-status');
     await page.click('#job-start');
     await page.waitForFunction((b) => {
@@ -113,6 +116,7 @@ describe('training dashboard', () => {
     assert.equal(listed?.method, 'ictrl', 'the form trained I-CTRL');
     const detail = await getJson(`/api/checkpoints/${job.checkpoint}`);
     assert.equal(detail.config?.env?.ref_noise_max_deg, 4, 'the form\'s reference noise reached the run');
+    assert.equal(detail.config?.aps?.redraw_on_failure, true, 'the form\'s redraw rule reached the run');
     assert.ok(await page.locator(`#job-checkpoint option[value="${job.checkpoint}"]`).count() === 1, 'it can be evaluated');
     await page.locator(row).scrollIntoViewIfNeeded();
     await settle(page, 300);
