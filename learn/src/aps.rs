@@ -24,7 +24,7 @@
 //! - A failed episode retries the same clip (Algorithm 1). Over a library this is absorbing: an environment
 //!   leaves a motion only by completing it, so the environments gather on the motions the policy cannot yet
 //!   complete, and the ones it has learned are seldom played again (BRUCE's library run, after 11.6 M samples:
-//!   53 of its 64 environments on the 8 motions never completed, 11 on the other 26). With
+//!   53 of its 64 environments on the 8 motions never completed, 11 on the other 26; `scripts/aps-state`). With
 //!   [`ApsConfig::redraw_on_failure`] a failed episode's environment draws its next motion by the priorities
 //!   instead; it needs `recompute_all`, since Algorithm 1 leaves a never-completed motion at priority 0, the
 //!   least likely draw. A motion's clip `S_j` keeps its progress either way.
