@@ -176,3 +176,55 @@ fn motions_can_be_held_out_and_evaluations_are_summarised_per_category() {
         assert!(!o.status.success() && stderr(&o).contains(expected), "{exclude}: {}", stderr(&o));
     }
 }
+
+/// A run parked with `scripts/park-run` (its latest checkpoint and metrics, nothing else) resumes exactly as the
+/// run itself does: the same metrics and the same weights, to the bit. A folder that is not a run is refused.
+#[test]
+fn a_parked_run_resumes_exactly_as_the_run_itself() {
+    let dir = std::env::temp_dir().join(format!("ictrl-cli-park-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (run, parked) = (dir.join("run"), dir.join("parked"));
+    let train = |out: &std::path::Path, steps: &str, resume: bool| {
+        let mut args = vec![
+            "train", "--robot", "bruce", "--motions", "cmu_07_01,cmu_09_01", "--envs", "2", "--num-steps", "32",
+            "--steps", steps, "--seed", "3", "--aps-redraw", "true", "--out", out.to_str().expect("utf-8"),
+        ];
+        if resume {
+            args.push("--resume");
+        }
+        let o = ictrl(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    train(&run, "128", false);
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/park-run");
+    let park = |from: &std::path::Path, to: &std::path::Path| Command::new(&script).arg(from).arg(to).output().expect("park-run");
+    let o = park(&run, &parked);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let names = |d: &std::path::Path| {
+        let mut n: Vec<String> =
+            std::fs::read_dir(d).expect("dir").flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+        n.sort();
+        n
+    };
+    assert_eq!(names(&parked), vec!["ckpt-00000002", "latest.json", "metrics.jsonl"]);
+    train(&run, "192", true);
+    train(&parked, "192", true);
+
+    // Every metric of the resumed iteration but the clocks, and the weights after it.
+    let third = |d: &std::path::Path| {
+        let text = std::fs::read_to_string(d.join("metrics.jsonl")).expect("metrics");
+        let mut line: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(text.lines().nth(2).expect("three lines")).expect("json");
+        line.retain(|k, _| !(k.starts_with("perf/") || k == "time_s" || k == "charts/SPS"));
+        line
+    };
+    let (a, b) = (third(&run), third(&parked));
+    assert_eq!(a["iteration"], 3);
+    assert_eq!(a, b, "the parked run's third iteration");
+    let weights = |d: &std::path::Path| std::fs::read(d.join("ckpt-00000003/agent.bpk")).expect("agent.bpk");
+    assert!(weights(&run) == weights(&parked), "the same actor and critic after the resumed iteration");
+
+    let o = park(&dir, &dir.join("elsewhere"));
+    assert!(!o.status.success() && stderr(&o).contains("latest.json not found"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
