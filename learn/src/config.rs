@@ -546,6 +546,10 @@ pub mod recipe {
     /// I-CTRL's contact penalty λ (`reward_weights.contact_penalty`; the paper's is 1). DeepMimic's and AMP's
     /// rewards have no contact term.
     pub const CONTACT_PENALTY: f64 = 0.0;
+    /// A failed episode draws its next motion by the scheduler's priorities (`aps_redraw`; Algorithm 1 retries
+    /// the same clip): at equal samples from the first iteration it was level at 6 M samples and far ahead at
+    /// 11.6 M on BRUCE's library (README, "Library policies").
+    pub const APS_REDRAW: bool = true;
 }
 
 impl TrainOptions {
@@ -668,7 +672,7 @@ impl TrainOptions {
         }
         config.aps.rsi_fraction = self.rsi.or(saved.map(|c| c.aps.rsi_fraction)).unwrap_or(default_rsi);
         let saved_aps = saved.map(|c| &c.aps);
-        config.aps.redraw_on_failure = self.aps_redraw.or(saved_aps.map(|a| a.redraw_on_failure)).unwrap_or(false);
+        config.aps.redraw_on_failure = self.aps_redraw.or(saved_aps.map(|a| a.redraw_on_failure)).unwrap_or(recipe::APS_REDRAW);
         config.aps.recompute_all = config.aps.redraw_on_failure || saved_aps.is_some_and(|a| a.recompute_all);
         // 0 asks for the constant learning rate; not given, a resumed run keeps its own, a new one the recipe's.
         config.ppo.desired_kl = match (self.desired_kl, saved) {
@@ -779,11 +783,13 @@ mod tests {
     }
 
     #[test]
-    fn the_redraw_rule_is_off_by_default_set_by_its_option_and_kept_on_resume() {
-        let fresh = resolve(options(), None).expect("fresh");
+    fn the_redraw_rule_is_the_default_of_a_new_run_set_by_its_option_and_kept_on_resume() {
+        let redraw = resolve(options(), None).expect("new run");
+        assert_eq!((redraw.aps.redraw_on_failure, redraw.aps.recompute_all), (true, true), "the recipe's");
+        let fresh = resolve(TrainOptions { aps_redraw: Some(false), ..options() }, None).expect("Algorithm 1");
         assert_eq!((fresh.aps.redraw_on_failure, fresh.aps.recompute_all), (false, false), "Algorithm 1");
-        let redraw = resolve(TrainOptions { aps_redraw: Some(true), ..options() }, None).expect("redraw");
-        assert_eq!((redraw.aps.redraw_on_failure, redraw.aps.recompute_all), (true, true));
+        let old = resolve(options(), Some(&fresh)).expect("a run without it");
+        assert!(!old.aps.redraw_on_failure && !old.aps.recompute_all, "a resumed run keeps its own rule");
         let kept = resolve(options(), Some(&redraw)).expect("kept");
         assert_eq!((kept.aps.redraw_on_failure, kept.aps.recompute_all), (true, true));
         let added = resolve(TrainOptions { aps_redraw: Some(true), ..options() }, Some(&fresh)).expect("added");

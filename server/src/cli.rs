@@ -262,8 +262,8 @@ pub struct TrainArgs {
     pub end_on_root_deviation: bool,
     /// true: after a failed episode the environment draws its next motion by the scheduler's priorities
     /// (each recomputed as 1 − N/max N at every completion) instead of retrying the same clip, the paper's
-    /// rule, under which the environments gather on the motions not yet completed. Default false; on
-    /// --resume the run's own unless given.
+    /// rule, under which the environments gather on the motions not yet completed. Default true for a
+    /// new run (the recipe's); on --resume the run's own unless given.
     #[arg(long, value_name = "BOOL")]
     pub aps_redraw: Option<bool>,
     /// Complete checkpoints kept in the run directory (default 2).

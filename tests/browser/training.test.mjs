@@ -48,7 +48,8 @@ describe('training dashboard', () => {
     await page.fill('#job-delta-legs', '25');
     // training with reference noise: each episode draws σ from [0, 4°]
     await page.fill('#job-ref-noise', '4');
-    // failed episodes redraw their motion (the scheduler's option, off by default; still on from an earlier call)
+    // failed episodes redraw their motion (the scheduler's option, on by default; set on every start since the
+    // form keeps it between jobs)
     await page.check('#job-aps-redraw');
     const before = await page.textContent('#job-form-status');
     await page.click('#job-start');
@@ -85,7 +86,7 @@ describe('training dashboard', () => {
     await page.waitForSelector(`#motion-list li[data-motion="${motion.id}"]`, { timeout: 20_000 });
     await page.click(`#motion-list li[data-motion="${motion.id}"]`);
     await page.click('#tab-train');
-    assert.ok(!(await page.isChecked('#job-aps-redraw')), 'the scheduler retries failed clips by default');
+    assert.ok(await page.isChecked('#job-aps-redraw'), 'failed episodes redraw their motion by default (the recipe)');
     const id = await startTraining(SHORT_JOB_STEPS, 'steps');
 
     const withPoints = await until(() => page.evaluate((ids) => ids.find((c) => Number(document.querySelector(c).dataset.points) > 0), CHARTS),

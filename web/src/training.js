@@ -157,8 +157,8 @@ export class Training extends EventTarget {
         ref_noise_deg: Math.min(90, Math.max(0, Number($('#job-ref-noise').value) || 0)),
         rsi: Math.min(1, Math.max(0, Number($('#job-rsi').value) || 0)),
         end_on_root_deviation: $('#job-root-dev').checked,
-        // Sent only when on: a resumed run keeps its own rule unless asked.
-        ...($('#job-aps-redraw').checked ? { aps_redraw: true } : {}),
+        // Sent either way: the form says which rule the run (new or resumed) plays by.
+        aps_redraw: $('#job-aps-redraw').checked,
         seed: Math.max(0, Math.floor(Number($('#job-seed').value) || 0)),
       };
     }
