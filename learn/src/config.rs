@@ -964,23 +964,34 @@ mod tests {
         let run = resolve(options(), None).expect("new run");
         assert_eq!((run.ppo.desired_kl, run.network.init_log_std), (Some(recipe::DESIRED_KL), recipe::INIT_LOG_STD));
         assert_eq!(contact(&run), Some(recipe::CONTACT_PENALTY));
+        assert_eq!((run.aps.redraw_on_failure, run.aps.recompute_all), (recipe::APS_REDRAW, recipe::APS_REDRAW));
+        assert!(!paper.aps.redraw_on_failure && !paper.aps.recompute_all, "Algorithm 1");
         assert_eq!((paper.ppo.desired_kl, paper.network.init_log_std, contact(&paper)), (None, -2.0, Some(1.0)));
         // Everything else is TrainConfig::new's.
         let mut same = run.clone();
         same.ppo.desired_kl = paper.ppo.desired_kl;
         same.network.init_log_std = paper.network.init_log_std;
         same.env.rewards = paper.env.rewards.clone();
+        same.aps = paper.aps.clone();
         same.motions = paper.motions.clone();
         same.budget = paper.budget.clone();
         assert_eq!(serde_json::to_value(&same).expect("json"), serde_json::to_value(&paper).expect("json"));
 
         let mut weights = BTreeMap::new();
         weights.insert("contact_penalty".to_string(), 1.0);
-        let literal = TrainOptions { desired_kl: Some(0.0), init_log_std: Some(-2.0), reward_weights: weights, ..options() };
+        let literal = TrainOptions {
+            desired_kl: Some(0.0),
+            init_log_std: Some(-2.0),
+            reward_weights: weights,
+            aps_redraw: Some(false),
+            ..options()
+        };
         let literal = resolve(literal, None).expect("the paper's");
         assert_eq!((literal.ppo.desired_kl, literal.network.init_log_std, contact(&literal)), (None, -2.0, Some(1.0)));
+        assert!(!literal.aps.redraw_on_failure);
         let resumed = resolve(options(), Some(&literal)).expect("resumed");
         assert_eq!((resumed.ppo.desired_kl, resumed.network.init_log_std, contact(&resumed)), (None, -2.0, Some(1.0)));
+        assert!(!resumed.aps.redraw_on_failure, "a resumed Algorithm-1 run keeps its rule");
 
         let dm = resolve(TrainOptions { method: Method::Deepmimic, ..options() }, None).expect("deepmimic");
         assert_eq!((dm.ppo.desired_kl, dm.network.init_log_std), (Some(recipe::DESIRED_KL), recipe::INIT_LOG_STD));
