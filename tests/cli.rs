@@ -226,9 +226,10 @@ fn a_parked_run_resumes_exactly_as_the_run_itself() {
 
     let o = park(&dir, &dir.join("elsewhere"));
     assert!(!o.status.success() && stderr(&o).contains("latest.json not found"), "{}", stderr(&o));
+    let before = names(&parked);
     std::fs::remove_file(run.join("ckpt-00000003/optimizer.bpk")).expect("remove");
     let o = park(&run, &parked);
     assert!(!o.status.success() && stderr(&o).contains("optimizer.bpk not found"), "{}", stderr(&o));
-    assert_eq!(names(&parked), vec!["ckpt-00000002", "latest.json", "metrics.jsonl"], "the earlier park is kept");
+    assert_eq!(names(&parked), before, "the earlier park is kept");
     let _ = std::fs::remove_dir_all(&dir);
 }
