@@ -151,6 +151,10 @@ pub struct RobotConfig {
     /// Default 4; more only where a robot needs it (measured with `ictrl stand`, see the robot's file).
     #[serde(default = "default_pgs_iterations")]
     pub pgs_iterations: usize,
+    /// How the multibody's dynamics are computed ([`Dynamics`]). Default `fast`; policies keep the one they
+    /// were trained in (theirs is recorded), so this only decides new runs, PD-only rollouts and benchmarks.
+    #[serde(default = "default_dynamics")]
+    pub dynamics: Dynamics,
     pub groups: Groups,
     /// Non-fixed URDF joints beyond the paper's DoF: locked at 0 (DESIGN.md §2).
     #[serde(default)]
@@ -173,6 +177,10 @@ fn default_pgs_iterations() -> usize {
     4
 }
 
+fn default_dynamics() -> Dynamics {
+    Dynamics::Fast
+}
+
 /// How rapier solves one physics step: `solver_iterations` substeps of `pgs_iterations` Gauss-Seidel
 /// iterations each. A policy is tied to the settings it was trained with (closed-loop control is sensitive to
 /// the integrator), so checkpoints record them and rollouts of a policy use them.
@@ -182,10 +190,73 @@ fn default_pgs_iterations() -> usize {
 /// iteration only sweeps the constraints once more. One substep of 4 iterations holds BRUCE's stance closer
 /// to its target (largest joint error 0.006 rad after 10 s) than 4 substeps of 1 (0.010 rad), at 2.7 times
 /// the speed.
+///
+/// `dynamics` is how each substep computes the multibody's mass matrix, free accelerations and constraint
+/// rows ([`Dynamics`]); files written before it existed have none and read as `rapier`, the physics they
+/// were trained in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SolverSettings {
     pub solver_iterations: usize,
     pub pgs_iterations: usize,
+    #[serde(default, skip_serializing_if = "Dynamics::is_rapier")]
+    pub dynamics: Dynamics,
+}
+
+/// How the physics computes a multibody's dynamics each substep, in the order the changes were made and
+/// measured (README, "Physics speed"); each includes the ones before it. The first and the last change the
+/// simulation at rounding level (the same quantities computed another way), the second by the integrator,
+/// and a closed-loop policy can tell any of them apart over an episode, so a policy keeps the one it was
+/// trained with.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Dynamics {
+    /// rapier's: the mass matrix summed as every link's `Jᵀ·M·J`, Coriolis and gyroscopic terms
+    /// semi-implicit (a second matrix and LU factorisation every substep), one mass-matrix solve per
+    /// constraint row. Every policy trained before the others existed.
+    #[default]
+    Rapier,
+    /// The mass matrix by the composite-rigid-body algorithm.
+    Crb,
+    /// And Coriolis, centripetal and gyroscopic forces explicit (as MuJoCo's `implicitfast`): one matrix
+    /// and one factorisation per substep.
+    CrbExplicit,
+    /// And the contact rows of a link with several contact points solved once for the link.
+    Fast,
+}
+
+impl Dynamics {
+    pub const ALL: [Dynamics; 4] = [Dynamics::Rapier, Dynamics::Crb, Dynamics::CrbExplicit, Dynamics::Fast];
+
+    pub fn is_rapier(&self) -> bool {
+        *self == Dynamics::Rapier
+    }
+
+    /// The name used in files and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Dynamics::Rapier => "rapier",
+            Dynamics::Crb => "crb",
+            Dynamics::CrbExplicit => "crb_explicit",
+            Dynamics::Fast => "fast",
+        }
+    }
+}
+
+impl std::fmt::Display for Dynamics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Dynamics {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        Dynamics::ALL.into_iter().find(|d| d.name() == s).ok_or_else(|| {
+            let names: Vec<_> = Dynamics::ALL.iter().map(|d| d.name()).collect();
+            format!("unknown dynamics '{s}' (one of {})", names.join(", "))
+        })
+    }
 }
 
 impl SolverSettings {
@@ -225,7 +296,11 @@ impl RobotConfig {
 
     /// The physics solver settings this robot is simulated with by default.
     pub fn solver(&self) -> SolverSettings {
-        SolverSettings { solver_iterations: self.solver_iterations, pgs_iterations: self.pgs_iterations }
+        SolverSettings {
+            solver_iterations: self.solver_iterations,
+            pgs_iterations: self.pgs_iterations,
+            dynamics: self.dynamics,
+        }
     }
 
     /// Actuated joint names in policy order (legs, torso, arms) with their group.
@@ -266,5 +341,31 @@ impl RobotConfig {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Policies record their solver settings; those written before `dynamics` existed were trained in
+    /// rapier's and must keep reading so, while the robots now default to `fast`.
+    #[test]
+    fn dynamics_are_read_written_and_checked() {
+        let old: SolverSettings = serde_json::from_str(r#"{"solver_iterations": 1, "pgs_iterations": 4}"#).unwrap();
+        assert_eq!(old.dynamics, Dynamics::Rapier);
+        assert_eq!(serde_json::to_string(&old).unwrap(), r#"{"solver_iterations":1,"pgs_iterations":4}"#, "unchanged on rewrite");
+        for d in Dynamics::ALL {
+            let s = SolverSettings { dynamics: d, ..old };
+            let back: SolverSettings = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+            assert_eq!(back, s);
+            assert_eq!(d.name().parse::<Dynamics>(), Ok(d));
+        }
+        let err = "semi".parse::<Dynamics>().unwrap_err();
+        assert!(err.contains("semi") && err.contains("crb_explicit"), "{err}");
+        assert!(serde_json::from_str::<SolverSettings>(r#"{"solver_iterations": 1, "pgs_iterations": 4, "dynamics": "semi"}"#).is_err());
+        for name in robot_names() {
+            assert_eq!(RobotConfig::builtin(name).unwrap().solver().dynamics, Dynamics::Fast, "{name}");
+        }
     }
 }

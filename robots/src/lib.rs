@@ -19,7 +19,7 @@ mod mesh;
 mod model;
 mod robot;
 
-pub use config::{Groups, JointGroup, JointOverride, PaperFigures, RetargetLinks, RobotConfig, SolverSettings, robot_names};
+pub use config::{Dynamics, Groups, JointGroup, JointOverride, PaperFigures, RetargetLinks, RobotConfig, SolverSettings, robot_names};
 pub use data_dir::{DATA_ENV, DataDir};
 pub use error::{Result, RobotError};
 pub use gains::{GRAVITY_M_S2, PdGains, PdRule, subtree_mask};

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
-use ictrl_robots::SolverSettings;
+use ictrl_robots::{Dynamics, SolverSettings};
 
 /// I-CTRL: humanoid robots imitating human motion with bounded residual reinforcement learning.
 #[derive(Debug, Parser)]
@@ -408,17 +408,23 @@ pub struct SolverArgs {
     /// Gauss-Seidel iterations per substep, instead of the robot's.
     #[arg(long)]
     pub pgs_iterations: Option<usize>,
+    /// How the multibody's dynamics are computed, instead of the robot's: rapier (released rapier's), crb
+    /// (composite-rigid-body mass matrix), crb_explicit (and explicit Coriolis terms), fast (and one solve per
+    /// contact link); see README, "Physics speed".
+    #[arg(long)]
+    pub dynamics: Option<Dynamics>,
 }
 
 impl SolverArgs {
     /// `base` with the settings given here replaced, checked; `None` when none are given.
     pub fn over(&self, base: SolverSettings) -> anyhow::Result<Option<SolverSettings>> {
-        if self.solver_iterations.is_none() && self.pgs_iterations.is_none() {
+        if self.solver_iterations.is_none() && self.pgs_iterations.is_none() && self.dynamics.is_none() {
             return Ok(None);
         }
         let s = SolverSettings {
             solver_iterations: self.solver_iterations.unwrap_or(base.solver_iterations),
             pgs_iterations: self.pgs_iterations.unwrap_or(base.pgs_iterations),
+            dynamics: self.dynamics.unwrap_or(base.dynamics),
         };
         s.validate().map_err(|e| anyhow::anyhow!("--{}", e.replace('_', "-")))?;
         Ok(Some(s))
@@ -508,13 +514,15 @@ pub enum BenchCommand {
     },
 }
 
-/// Which multibody code of rapier a physics benchmark runs (both give bit-identical physics).
+/// Which multibody code of rapier a physics benchmark runs: our patch's bit-identical fast paths or released
+/// rapier's code for the same arithmetic (both give bit-identical physics under any `--dynamics`; released
+/// rapier itself is `--dynamics rapier --multibody released`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Multibody {
     /// Our rapier patch's fast paths (the default everywhere): the mass matrix over each link's ancestors'
     /// columns only, no solve for joint-limit rows that cannot act.
     Patched,
-    /// Released rapier 0.36.1's code.
+    /// Released rapier 0.36.1's code for the same arithmetic.
     Released,
     /// Both, alternating in one run, and their ratio.
     Compare,

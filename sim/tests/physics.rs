@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use ictrl_robots::{DataDir, Robot, SolverSettings, robot_names};
+use ictrl_robots::{DataDir, Dynamics, Robot, SolverSettings, robot_names};
 use ictrl_sim::physics::{RobotState, RobotTemplate, RobotWorld, WorldParams};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::{Rng, SeedableRng};
@@ -14,6 +14,41 @@ fn templates() -> Vec<Arc<RobotTemplate>> {
         .into_iter()
         .map(|n| Arc::new(RobotTemplate::new(Arc::new(Robot::load(&data, n).expect(n))).expect(n)))
         .collect()
+}
+
+/// The five robots simulated with `dynamics` by default.
+fn templates_with(dynamics: Dynamics) -> Vec<Arc<RobotTemplate>> {
+    let data = DataDir::resolve(None).expect("data directory");
+    robot_names()
+        .into_iter()
+        .map(|n| {
+            let mut robot = Robot::load(&data, n).expect(n);
+            robot.config.dynamics = dynamics;
+            Arc::new(RobotTemplate::new(Arc::new(robot)).expect(n))
+        })
+        .collect()
+}
+
+/// `world`'s physics with its robot's solver settings but `dynamics`.
+fn params_with(t: &RobotTemplate, dynamics: Dynamics) -> WorldParams {
+    WorldParams { solver: Some(SolverSettings { dynamics, ..t.robot.config.solver() }), ..WorldParams::default() }
+}
+
+/// A random state in the air: joints anywhere in their limits, moving, the root tilted and turning.
+fn random_state(robot: &Robot, rng: &mut impl Rng) -> RobotState {
+    let q = random_q(robot, rng);
+    let root = Isometry3::from_parts(
+        Translation3::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0), 0.3 + robot.config.scale),
+        UnitQuaternion::from_euler_angles(
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-0.3..0.3),
+            rng.random_range(-3.0..3.0),
+        ),
+    );
+    let mut state = RobotState::at_rest(root, q);
+    state.qd_rad_s.iter_mut().for_each(|v| *v = rng.random_range(-2.0..2.0));
+    state.root_angvel_world = nalgebra::Vector3::new(0.5, -0.3, 0.2);
+    state
 }
 
 fn random_q(robot: &Robot, rng: &mut impl Rng) -> Vec<f64> {
@@ -52,17 +87,126 @@ fn forward_kinematics_matches_rapier_link_poses() {
 
 #[test]
 fn every_robot_stands_for_ten_seconds() {
-    for t in templates() {
-        let report = ictrl_sim::stand(&t, 10.0).expect("stand");
-        assert!(!report.fell, "{} fell: {report:?}", report.robot);
-        assert!(report.max_abs_joint_err_rad < 0.2, "{report:?}");
+    for dynamics in [Dynamics::Rapier, Dynamics::Fast] {
+        for t in templates_with(dynamics) {
+            let report = ictrl_sim::stand(&t, 10.0).expect("stand");
+            assert!(!report.fell, "{} fell under {dynamics}: {report:?}", report.robot);
+            assert!(report.max_abs_joint_err_rad < 0.2, "{dynamics}: {report:?}");
+        }
     }
+}
+
+/// The composite-rigid-body algorithm computes the same joint-space mass matrix as rapier's sum of every
+/// link's `Jᵀ·M·J`, up to single-precision rounding (rapier's `Real` is `f32`, so the entries agree to
+/// ~1e-6 of the matrix's scale, not to 1e-9): random poses of all five robots, anywhere on the floor plane,
+/// turned any way.
+#[test]
+fn the_composite_rigid_body_mass_matrix_equals_the_sum_over_links() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut worst: f32 = 0.0;
+    for t in templates() {
+        for _ in 0..10 {
+            let mut world = RobotWorld::new(t.clone(), &random_state(&t.robot, &mut rng), &WorldParams::default())
+                .expect("world");
+            world.step();
+            let summed = world.mass_matrix(Dynamics::Rapier).expect("mass matrix");
+            let crb = world.mass_matrix(Dynamics::Crb).expect("mass matrix");
+            assert!(summed.nrows() >= 6 + t.robot.dof() && summed.is_square(), "{}", t.robot.name());
+            assert_eq!(crb.shape(), summed.shape(), "{}", t.robot.name());
+            let scale = summed.amax();
+            let error = (&crb - &summed).amax() / scale;
+            worst = worst.max(error);
+            assert!(error < 2e-6, "{}: largest difference {error:.2e} of the largest entry", t.robot.name());
+            let asymmetry = (&crb - crb.transpose()).amax();
+            assert_eq!(asymmetry, 0.0, "{}: the composite-rigid-body matrix is not symmetric", t.robot.name());
+            assert!(crb.clone().cholesky().is_some(), "{}: not positive definite", t.robot.name());
+        }
+    }
+    eprintln!("largest difference over all poses: {worst:.2e} of the largest entry");
+}
+
+/// The dynamics settings against each other and against a finer simulation, in the regime a policy drives:
+/// the standing pose on the ground, and the same dropped from 0.2 m, joints moving at up to 1 rad/s towards
+/// PD targets within 0.3 rad of it, 60 steps (0.5 s), joint angles and root position compared after each.
+///
+/// - `crb` against `rapier`, and `fast` against `crb_explicit`, compute the same quantities another way: they
+///   stay within rounding (amplified a little by the contacts).
+/// - `crb_explicit` against `crb` changes the integrator (Coriolis and gyroscopic forces explicit instead of
+///   semi-implicit). Neither is exact at the robots' 1/120 s step, so each is compared with `crb` at 8 substeps
+///   per step (whose two integrators agree within ~1e-2 rad): the explicit one's error must be the
+///   semi-implicit one's within 5 % on average over the runs, and within 30 % in each. (Measured when this
+///   was written: the ratio 0.75–1.22 per run, mean 1.00; both errors 0.02–0.45 rad, while the two
+///   integrators part by at most 0.12 rad.)
+///
+/// In violent motion (an arm at 70 rad/s swinging to a random target) the two integrators part by radians
+/// within 30 steps, as any two do there; `random_targets_for_ten_thousand_steps_stay_finite` checks that such
+/// motion stays finite.
+#[test]
+fn the_dynamics_settings_agree_and_the_explicit_integrator_is_as_accurate() {
+    type Trace = Vec<(Vec<f64>, nalgebra::Vector3<f64>)>;
+    let steps = 60;
+    let run = |t: &Arc<RobotTemplate>, dynamics: Dynamics, substeps: usize, seed: u64, drop_m: f64| -> Trace {
+        let robot = &t.robot;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut root = robot.standing_root();
+        root.translation.z += 0.002 + drop_m;
+        let mut state = RobotState::at_rest(root, robot.default_q_rad.clone());
+        state.qd_rad_s.iter_mut().for_each(|v| *v = rng.random_range(-1.0..1.0));
+        let targets: Vec<f64> = robot.default_q_rad.iter().map(|q| q + rng.random_range(-0.3..0.3)).collect();
+        let solver = SolverSettings { dynamics, solver_iterations: substeps, ..t.robot.config.solver() };
+        let params = WorldParams { solver: Some(solver), ..WorldParams::default() };
+        let mut world = RobotWorld::new(t.clone(), &state, &params).expect("world");
+        world.set_targets(&targets);
+        (0..steps)
+            .map(|_| {
+                world.step();
+                (world.q(), world.root_pose().translation.vector)
+            })
+            .collect()
+    };
+    // The largest joint and root differences of two traces.
+    let apart = |a: &Trace, b: &Trace| {
+        a.iter().zip(b).fold((0.0f64, 0.0f64), |(dq, dp), ((qa, pa), (qb, pb))| {
+            (qa.iter().zip(qb).fold(dq, |m, (x, y)| m.max((x - y).abs())), dp.max((pa - pb).norm()))
+        })
+    };
+    let mut link_solves_used = false;
+    let (mut ratio_sums, mut cases) = ([0.0f64; 2], 0);
+    for t in templates() {
+        let name = t.robot.name();
+        for seed in 0..2 {
+            for drop_m in [0.0, 0.2] {
+                let case = format!("{name}, seed {seed}, drop {drop_m} m");
+                let [rapier, crb, explicit, fast] = Dynamics::ALL.map(|d| run(&t, d, 1, seed, drop_m));
+                for (what, (dq, dp)) in [("crb vs rapier", apart(&crb, &rapier)), ("fast vs crb_explicit", apart(&fast, &explicit))] {
+                    assert!(dq < 1e-2 && dp < 1e-3, "{case}, {what}: {dq:.2e} rad, {dp:.2e} m apart");
+                }
+                link_solves_used |= apart(&fast, &explicit).0 > 0.0;
+                let reference = run(&t, Dynamics::Crb, 8, seed, drop_m);
+                let (semi_q, semi_p) = apart(&crb, &reference);
+                let (explicit_q, explicit_p) = apart(&explicit, &reference);
+                let ratios = [explicit_q / semi_q, explicit_p / semi_p];
+                ratio_sums.iter_mut().zip(ratios).for_each(|(sum, r)| *sum += r);
+                cases += 1;
+                assert!(
+                    ratios.iter().all(|r| *r < 1.3),
+                    "{case}: against 8 substeps, explicit {explicit_q:.2e} rad / {explicit_p:.2e} m, semi-implicit \
+                     {semi_q:.2e} rad / {semi_p:.2e} m"
+                );
+            }
+        }
+    }
+    let means = ratio_sums.map(|sum| sum / cases as f64);
+    eprintln!("explicit / semi-implicit error against 8 substeps, mean over {cases} runs: joints {:.3}, root {:.3}", means[0], means[1]);
+    assert!(means.iter().all(|m| *m < 1.05), "the explicit integrator is less accurate on average: {means:?}");
+    // The feet's contact rows went through the per-link solves (which differ from per-row solves by rounding).
+    assert!(link_solves_used, "fast and crb_explicit simulated bit-identically: no link solve was used");
 }
 
 #[test]
 fn random_targets_for_ten_thousand_steps_stay_finite() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
-    for t in templates() {
+    for t in templates_with(Dynamics::Rapier).into_iter().chain(templates_with(Dynamics::Fast)) {
         let mut world = ictrl_sim::standing_world(&t).expect("world");
         for step in 0..10_000 {
             if step % 30 == 0 {
@@ -113,9 +257,11 @@ fn solver_settings_are_applied_and_checked() {
     };
     let own = t.robot.config.solver();
     assert_eq!(run(None), run(Some(own)), "None means the robot's own settings");
-    let other = SolverSettings { solver_iterations: 4, pgs_iterations: 1 };
+    let other = SolverSettings { solver_iterations: 4, pgs_iterations: 1, dynamics: Default::default() };
     assert_ne!(run(None), run(Some(other)), "other settings, other physics");
-    let bad = WorldParams { solver: Some(SolverSettings { solver_iterations: 0, pgs_iterations: 4 }), ..WorldParams::default() };
+    assert_eq!(own.dynamics, Dynamics::Fast, "the robots' default dynamics");
+    assert_ne!(run(None), run(Some(SolverSettings { dynamics: Dynamics::Rapier, ..own })), "other dynamics, other physics");
+    let bad = WorldParams { solver: Some(SolverSettings { solver_iterations: 0, pgs_iterations: 4, dynamics: Default::default() }), ..WorldParams::default() };
     let err = RobotWorld::new(t.clone(), &state(&t), &bad).err().expect("0 substeps refused");
     assert!(err.to_string().contains("solver_iterations"), "{err}");
 }
@@ -129,7 +275,7 @@ fn solver_settings_are_applied_and_checked() {
 fn the_patched_multibody_simulates_bit_identically_to_released_rapier() {
     use ictrl_sim::physics::set_released_multibody;
     let mut steps_past_a_limit = 0;
-    let mut run = |t: &Arc<RobotTemplate>, released: bool, seed: u64| {
+    let mut run = |t: &Arc<RobotTemplate>, dynamics: Dynamics, released: bool, seed: u64| {
         let robot = &t.robot;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let q = random_q(robot, &mut rng);
@@ -142,7 +288,7 @@ fn the_patched_multibody_simulates_bit_identically_to_released_rapier() {
         state.root_angvel_world = nalgebra::Vector3::new(0.5, -0.3, 0.2);
         set_released_multibody(released);
         assert_eq!(ictrl_sim::physics::released_multibody(), released);
-        let mut world = RobotWorld::new(t.clone(), &state, &WorldParams::default()).expect("world");
+        let mut world = RobotWorld::new(t.clone(), &state, &params_with(t, dynamics)).expect("world");
         let mut trace = Vec::new();
         for k in 0..120 {
             if k % 10 == 0 {
@@ -160,14 +306,20 @@ fn the_patched_multibody_simulates_bit_identically_to_released_rapier() {
         set_released_multibody(false);
         trace
     };
-    for t in templates() {
-        for seed in 0..2 {
-            let released = run(&t, true, seed);
-            let patched = run(&t, false, seed);
-            assert_eq!(released.len(), patched.len());
-            let first = released.iter().zip(&patched).position(|(a, b)| a != b);
-            assert_eq!(first, None, "{}: the simulations differ from value {first:?} on", t.robot.name());
+    // Under rapier's dynamics, the code paths are released rapier's own; under `fast` they serve the rows
+    // and Jacobians that remain.
+    for dynamics in [Dynamics::Rapier, Dynamics::Fast] {
+        for t in templates() {
+            for seed in 0..2 {
+                let released = run(&t, dynamics, true, seed);
+                let patched = run(&t, dynamics, false, seed);
+                assert_eq!(released.len(), patched.len());
+                let first = released.iter().zip(&patched).position(|(a, b)| a != b);
+                assert_eq!(first, None, "{} ({dynamics}): the simulations differ from value {first:?} on", t.robot.name());
+            }
         }
     }
     assert!(steps_past_a_limit > 0, "no joint went past a limit: the active limit rows were not exercised");
 }
+
+

@@ -66,7 +66,8 @@ pub fn run(cli: Cli) -> Result<()> {
 pub fn load_robot(data: &DataDir, name: &str, solver: &SolverArgs) -> Result<std::sync::Arc<ictrl_robots::Robot>> {
     let mut robot = ictrl_robots::Robot::load(data, name)?;
     if let Some(s) = solver.over(robot.config.solver())? {
-        (robot.config.solver_iterations, robot.config.pgs_iterations) = (s.solver_iterations, s.pgs_iterations);
+        (robot.config.solver_iterations, robot.config.pgs_iterations, robot.config.dynamics) =
+            (s.solver_iterations, s.pgs_iterations, s.dynamics);
     }
     Ok(std::sync::Arc::new(robot))
 }

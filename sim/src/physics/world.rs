@@ -13,7 +13,8 @@
 
 use std::sync::Arc;
 
-use ictrl_robots::SolverSettings;
+use ictrl_robots::{Dynamics, SolverSettings};
+use rapier3d::dynamics::MultibodyDynamics;
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 
@@ -112,6 +113,17 @@ pub struct RobotWorld {
     torque_nm: Vec<f64>,
     steps: u64,
     diverged: bool,
+}
+
+/// rapier's options for each of our [`Dynamics`] (each adds one change to the one before).
+fn rapier_dynamics(dynamics: Dynamics) -> MultibodyDynamics {
+    let rapier = MultibodyDynamics::default();
+    match dynamics {
+        Dynamics::Rapier => rapier,
+        Dynamics::Crb => MultibodyDynamics { composite_rigid_body: true, ..rapier },
+        Dynamics::CrbExplicit => MultibodyDynamics { composite_rigid_body: true, explicit_coriolis: true, ..rapier },
+        Dynamics::Fast => MultibodyDynamics::FAST,
+    }
 }
 
 impl RobotWorld {
@@ -226,6 +238,11 @@ impl RobotWorld {
             .copied()
             .ok_or_else(|| SimError::Physics("robot has no joints".into()))?;
         let multibody = root_link.multibody;
+        world
+            .multibody_joints
+            .get_multibody_mut(multibody)
+            .ok_or_else(|| SimError::Physics("the robot's multibody vanished".into()))?
+            .set_dynamics(rapier_dynamics(solver.dynamics));
         let link_ids = body_handles
             .iter()
             .map(|h| world.multibody_joints.rigid_body_link(*h).map(|l| l.id))
@@ -336,6 +353,19 @@ impl RobotWorld {
     /// Number of physics steps taken.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// The robot's joint-space mass matrix at its current pose (armature on the diagonal) as `dynamics`
+    /// computes it, in rapier's order of the degrees of freedom (the floating base's 6 first); the world keeps
+    /// its own setting. The bodies' mass properties in the world frame are those of the last step, so call it
+    /// after one.
+    pub fn mass_matrix(&mut self, dynamics: Dynamics) -> Option<nalgebra::DMatrix<f32>> {
+        let mb = self.world.multibody_joints.get_multibody_mut(self.multibody)?;
+        let own = mb.dynamics();
+        mb.set_dynamics(rapier_dynamics(dynamics));
+        let matrix = mb.mass_matrix(&self.world.bodies);
+        mb.set_dynamics(own);
+        Some(matrix)
     }
 
     fn mb(&self) -> Option<&Multibody> {
