@@ -920,6 +920,20 @@ mod tests {
         assert!(err.to_string().contains("rsi_fraction"), "{err}");
     }
 
+    /// A run records the physics it trains in; resumed, it keeps it, also when the robots' default has
+    /// changed since (runs started before the dynamics setting existed recorded none: they are `rapier`).
+    #[test]
+    fn a_resumed_run_keeps_the_physics_it_recorded() {
+        let mut saved = resolve(options(), None).expect("saved");
+        assert_eq!(saved.env.solver, None, "a new run takes its robot's settings when it starts");
+        let recorded: ictrl_robots::SolverSettings =
+            serde_json::from_str(r#"{"solver_iterations": 1, "pgs_iterations": 4}"#).expect("settings");
+        saved.env.solver = Some(recorded);
+        let resumed = resolve(options(), Some(&saved)).expect("resumed");
+        assert_eq!(resumed.env.solver.map(|s| s.dynamics), Some(ictrl_robots::Dynamics::Rapier));
+        assert_ne!(ictrl_robots::RobotConfig::builtin("bruce").expect("bruce").solver(), recorded);
+    }
+
     /// The networks' shape, initial σ and learning rate are options of a new run, kept by a resumed one and
     /// refused by name out of their ranges.
     #[test]
