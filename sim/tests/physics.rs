@@ -135,7 +135,7 @@ fn the_composite_rigid_body_mass_matrix_equals_the_sum_over_links() {
 ///   semi-implicit). Neither is exact at the robots' 1/120 s step, so each is compared with `crb` at 8 substeps
 ///   per step (whose two integrators agree within ~1e-2 rad): the explicit one's error must be the
 ///   semi-implicit one's within 5 % on average over the runs, and within 30 % in each. (Measured when this
-///   was written: the ratio 0.75–1.22 per run, mean 1.00; both errors 0.02–0.45 rad, while the two
+///   was written: the ratio 0.75–1.21 per run, mean 1.00; both errors 0.02–0.45 rad, while the two
 ///   integrators part by at most 0.12 rad.)
 ///
 /// In violent motion (an arm at 70 rad/s swinging to a random target) the two integrators part by radians
@@ -172,6 +172,11 @@ fn the_dynamics_settings_agree_and_the_explicit_integrator_is_as_accurate() {
     };
     let mut link_solves_used = false;
     let (mut ratio_sums, mut cases) = ([0.0f64; 2], 0);
+    // What the docs quote, over all runs: the largest joint differences of the rounding-level pairs and of the
+    // two integrators, the range of the joint error ratio and of the semi-implicit joint error.
+    let (mut rounding_q, mut integrators_q): (f64, f64) = (0.0, 0.0);
+    let (mut ratio_range, mut semi_range) = ((f64::INFINITY, 0.0f64), (f64::INFINITY, 0.0f64));
+    let widen = |range: &mut (f64, f64), x: f64| *range = (range.0.min(x), range.1.max(x));
     for t in templates() {
         let name = t.robot.name();
         for seed in 0..2 {
@@ -180,7 +185,9 @@ fn the_dynamics_settings_agree_and_the_explicit_integrator_is_as_accurate() {
                 let [rapier, crb, explicit, fast] = Dynamics::ALL.map(|d| run(&t, d, 1, seed, drop_m));
                 for (what, (dq, dp)) in [("crb vs rapier", apart(&crb, &rapier)), ("fast vs crb_explicit", apart(&fast, &explicit))] {
                     assert!(dq < 1e-2 && dp < 1e-3, "{case}, {what}: {dq:.2e} rad, {dp:.2e} m apart");
+                    rounding_q = rounding_q.max(dq);
                 }
+                integrators_q = integrators_q.max(apart(&explicit, &crb).0);
                 link_solves_used |= apart(&fast, &explicit).0 > 0.0;
                 let reference = run(&t, Dynamics::Crb, 8, seed, drop_m);
                 let (semi_q, semi_p) = apart(&crb, &reference);
@@ -188,6 +195,8 @@ fn the_dynamics_settings_agree_and_the_explicit_integrator_is_as_accurate() {
                 let ratios = [explicit_q / semi_q, explicit_p / semi_p];
                 ratio_sums.iter_mut().zip(ratios).for_each(|(sum, r)| *sum += r);
                 cases += 1;
+                widen(&mut ratio_range, ratios[0]);
+                widen(&mut semi_range, semi_q);
                 assert!(
                     ratios.iter().all(|r| *r < 1.3),
                     "{case}: against 8 substeps, explicit {explicit_q:.2e} rad / {explicit_p:.2e} m, semi-implicit \
@@ -198,6 +207,11 @@ fn the_dynamics_settings_agree_and_the_explicit_integrator_is_as_accurate() {
     }
     let means = ratio_sums.map(|sum| sum / cases as f64);
     eprintln!("explicit / semi-implicit error against 8 substeps, mean over {cases} runs: joints {:.3}, root {:.3}", means[0], means[1]);
+    eprintln!(
+        "joint error ratio per run {:.2}-{:.2}; semi-implicit joint error {:.2}-{:.2} rad; the two integrators at most \
+         {integrators_q:.2} rad apart; rounding-level settings at most {rounding_q:.1e} rad from the one before",
+        ratio_range.0, ratio_range.1, semi_range.0, semi_range.1
+    );
     assert!(means.iter().all(|m| *m < 1.05), "the explicit integrator is less accurate on average: {means:?}");
     // The feet's contact rows went through the per-link solves (which differ from per-row solves by rounding).
     assert!(link_solves_used, "fast and crb_explicit simulated bit-identically: no link solve was used");
