@@ -218,7 +218,8 @@ pub enum Dynamics {
     /// The mass matrix by the composite-rigid-body algorithm.
     Crb,
     /// And Coriolis, centripetal and gyroscopic forces explicit (as MuJoCo's `implicitfast`): one matrix
-    /// and one factorisation per substep.
+    /// and one factorisation per substep, with the energy those forces add in a substep bounded (it acts only
+    /// in violent motion, where the explicit step would otherwise diverge).
     CrbExplicit,
     /// And the contact rows of a link with several contact points solved once for the link.
     Fast,

@@ -234,6 +234,55 @@ fn random_targets_for_ten_thousand_steps_stay_finite() {
     }
 }
 
+/// Joints driven to random targets across their whole range every 0.25 s (links at hundreds of rad/s) with
+/// the Coriolis, centripetal and gyroscopic forces explicit. Before their energy was bounded per substep
+/// (third_party/README.md), H1 with seed 1 diverged within 180 steps in both explicit settings and G1 within
+/// 900 steps with seeds 2 (`crb_explicit`) and 3 (`fast`). The bound must leave ordinary motion alone: it
+/// acts in no substep of standing for 10 s, and in under 5 % of 10 s of swinging every joint ±0.5 rad at
+/// 1 Hz around the stance (measured when written: 0 standing; 0–28 of 1,200 swinging, ATLAS the most).
+#[test]
+fn violent_motion_stays_finite_with_explicit_bias_forces() {
+    let data = DataDir::resolve(None).expect("data directory");
+    for name in robot_names() {
+        let mut robot = Robot::load(&data, name).expect(name);
+        robot.config.dynamics = Dynamics::Fast;
+        let t = Arc::new(RobotTemplate::new(Arc::new(robot)).expect(name));
+        let mut standing = ictrl_sim::standing_world(&t).expect("world");
+        let mut swinging = ictrl_sim::standing_world(&t).expect("world");
+        for step in 0..1200 {
+            standing.step();
+            let phase = step as f64 / 120.0 * std::f64::consts::TAU;
+            let targets: Vec<f64> =
+                t.robot.default_q_rad.iter().enumerate().map(|(i, q)| q + 0.5 * (phase + i as f64).sin()).collect();
+            swinging.set_targets(&targets);
+            swinging.step();
+        }
+        let (stand, swing) = (standing.explicit_bias_caps(), swinging.explicit_bias_caps());
+        eprintln!("{name}: bias bounded in {stand} substeps of 1,200 standing, {swing} swinging");
+        assert_eq!(stand, 0, "{name}: the bound acted while standing");
+        assert!(swing < 60, "{name}: the bound acted in {swing} of 1,200 substeps of ordinary motion");
+    }
+    for name in ["h1", "g1"] {
+        for dynamics in [Dynamics::CrbExplicit, Dynamics::Fast] {
+            let mut robot = Robot::load(&data, name).expect(name);
+            robot.config.dynamics = dynamics;
+            let t = Arc::new(RobotTemplate::new(Arc::new(robot)).expect(name));
+            for seed in 0..4 {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let mut world = ictrl_sim::standing_world(&t).expect("world");
+                for step in 0..1000 {
+                    if step % 30 == 0 {
+                        world.set_targets(&random_q(&t.robot, &mut rng));
+                    }
+                    world.step();
+                    assert!(world.is_finite(), "{name} {dynamics:?} seed {seed}: not finite at step {step}");
+                }
+                assert!(world.explicit_bias_caps() > 0, "{name} {dynamics:?} seed {seed}: the bound never acted");
+            }
+        }
+    }
+}
+
 #[test]
 fn feet_touch_the_ground_when_standing() {
     for t in templates() {

@@ -368,6 +368,12 @@ impl RobotWorld {
         Some(matrix)
     }
 
+    /// How many substeps so far had the energy of their explicit Coriolis, centripetal and gyroscopic forces
+    /// bounded (the `crb_explicit` and `fast` dynamics; third_party/README.md): 0 in ordinary motion.
+    pub fn explicit_bias_caps(&self) -> u64 {
+        self.mb().map_or(0, |mb| mb.explicit_bias_caps())
+    }
+
     fn mb(&self) -> Option<&Multibody> {
         self.world.multibody_joints.get_multibody(self.multibody)
     }
