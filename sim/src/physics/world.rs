@@ -485,3 +485,51 @@ fn touching(pair: &ContactPair) -> bool {
     pair.has_any_active_contact()
         && pair.find_deepest_contact().is_some_and(|(_, c)| (c.dist as f64) < TOUCH_DISTANCE_M)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ictrl_robots::{DataDir, Robot};
+
+    /// rapier's patch skips forward kinematics at the start of a step when nothing it reads changed since
+    /// the end of the last one. A state set between steps (here a teleport of the root and new joint angles
+    /// and velocities) must still be seen: the simulation stays bit-identical to released rapier's code.
+    #[test]
+    fn a_state_set_between_steps_is_simulated_as_released_rapier_does() {
+        let data = DataDir::resolve(None).expect("data directory");
+        for name in ["bruce", "h1"] {
+            let template = Arc::new(RobotTemplate::new(Arc::new(Robot::load(&data, name).expect(name))).expect(name));
+            let robot = &template.robot;
+            let mut root = robot.standing_root();
+            root.translation.z += 0.1;
+            let start = RobotState::at_rest(root, robot.default_q_rad.clone());
+            let mut moved = start.clone();
+            moved.root_pose_world.translation.vector += Vector3::new(0.3, -0.2, 0.05);
+            moved.root_pose_world.rotation = UnitQuaternion::from_euler_angles(0.1, -0.05, 0.4);
+            moved.q_rad.iter_mut().enumerate().for_each(|(i, q)| *q += 0.02 * (i as f64).sin());
+            moved.qd_rad_s.iter_mut().enumerate().for_each(|(i, v)| *v = 0.5 * (i as f64).cos());
+            let run = |released: bool| {
+                crate::physics::set_released_multibody(released);
+                let mut world = RobotWorld::new(template.clone(), &start, &WorldParams::default()).expect("world");
+                let mut trace = Vec::new();
+                for k in 0..60 {
+                    if k == 30 {
+                        world.set_state(&moved).expect("state");
+                    }
+                    world.step();
+                    trace.extend(world.q().iter().chain(&world.qd()).map(|x| x.to_bits()));
+                    trace.extend(world.root_pose().translation.vector.iter().map(|x| x.to_bits()));
+                }
+                crate::physics::set_released_multibody(false);
+                trace
+            };
+            let (released, patched) = (run(true), run(false));
+            let first = released.iter().zip(&patched).position(|(a, b)| a != b);
+            assert_eq!(first, None, "{name}: the simulations differ from value {first:?} on");
+            // The root's x after step 30 against after step 29 (the last three values of a step are the root).
+            let per_step = patched.len() / 60;
+            let x = |step: usize| f64::from_bits(patched[per_step * (step + 1) - 3]);
+            assert!(x(30) - x(29) > 0.25, "{name}: the teleport was not simulated ({} to {})", x(29), x(30));
+        }
+    }
+}
