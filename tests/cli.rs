@@ -84,7 +84,7 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
     let kl_dir = std::env::temp_dir().join(format!("ictrl-cli-kl-{}", std::process::id())).display().to_string();
     let cases: [(&[&str], &str); 11] = [
         (&["stand", "--robot", "bruce", "--pgs-iterations", "0"], "--pgs-iterations must be between 1 and 64, got 0"),
-        (&["stand", "--robot", "bruce", "--dynamics", "semi"], "unknown dynamics 'semi' (one of rapier, crb, crb_explicit, fast)"),
+        (&["stand", "--robot", "bruce", "--dynamics", "semi"], "unknown dynamics 'semi' (one of rapier, crb, crb_explicit, fast, implicit_pd)"),
         (&["bench", "sim", "--robot", "bruce", "--steps", "0"], "--steps must be at least 1"),
         (&["stand", "--robot", "bruce", "--solver-iterations", "65"], "--solver-iterations must be between 1 and 64"),
         (&["bench", "env", "--robot", "bruce", "--solver-iterations", "0"], "--solver-iterations"),

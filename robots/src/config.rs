@@ -151,7 +151,7 @@ pub struct RobotConfig {
     /// Default 4; more only where a robot needs it (measured with `ictrl stand`, see the robot's file).
     #[serde(default = "default_pgs_iterations")]
     pub pgs_iterations: usize,
-    /// How the multibody's dynamics are computed ([`Dynamics`]). Default `fast`; policies keep the one they
+    /// How the multibody's dynamics are computed ([`Dynamics`]). Default `implicit_pd`; policies keep the one they
     /// were trained in (theirs is recorded), so this only decides new runs, PD-only rollouts and benchmarks.
     #[serde(default = "default_dynamics")]
     pub dynamics: Dynamics,
@@ -178,7 +178,7 @@ fn default_pgs_iterations() -> usize {
 }
 
 fn default_dynamics() -> Dynamics {
-    Dynamics::Fast
+    Dynamics::ImplicitPd
 }
 
 /// How rapier solves one physics step: `solver_iterations` substeps of `pgs_iterations` Gauss-Seidel
@@ -203,9 +203,9 @@ pub struct SolverSettings {
 }
 
 /// How the physics computes a multibody's dynamics each substep, in the order the changes were made and
-/// measured (README, "Physics speed"); each includes the ones before it. The first and the last change the
-/// simulation at rounding level (the same quantities computed another way), the second by the integrator,
-/// and a closed-loop policy can tell any of them apart over an episode, so a policy keeps the one it was
+/// measured (README, "Physics speed"); each includes the ones before it. `crb` and `fast` change the
+/// simulation at rounding level (the same quantities computed another way), `crb_explicit` by the integrator,
+/// `implicit_pd` by the actuator model, and a closed-loop policy can tell any of them apart over an episode, so a policy keeps the one it was
 /// trained with.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -223,10 +223,16 @@ pub enum Dynamics {
     CrbExplicit,
     /// And the contact rows of a link with several contact points solved once for the link.
     Fast,
+    /// And the PD actuators as implicit joint springs and dampers (rapier's own, on the mass matrix's
+    /// diagonal) instead of a motor constraint row per joint; an actuator whose PD torque at the start of a
+    /// step exceeds its effort limit applies that limit as a constant torque for the step, as MuJoCo clamps an
+    /// actuator's force. Changes the physics where actuators saturate (DESIGN.md §2).
+    ImplicitPd,
 }
 
 impl Dynamics {
-    pub const ALL: [Dynamics; 4] = [Dynamics::Rapier, Dynamics::Crb, Dynamics::CrbExplicit, Dynamics::Fast];
+    pub const ALL: [Dynamics; 5] =
+        [Dynamics::Rapier, Dynamics::Crb, Dynamics::CrbExplicit, Dynamics::Fast, Dynamics::ImplicitPd];
 
     pub fn is_rapier(&self) -> bool {
         *self == Dynamics::Rapier
@@ -239,6 +245,7 @@ impl Dynamics {
             Dynamics::Crb => "crb",
             Dynamics::CrbExplicit => "crb_explicit",
             Dynamics::Fast => "fast",
+            Dynamics::ImplicitPd => "implicit_pd",
         }
     }
 }
@@ -350,7 +357,7 @@ mod tests {
     use super::*;
 
     /// Policies record their solver settings; those written before `dynamics` existed were trained in
-    /// rapier's and must keep reading so, while the robots now default to `fast`.
+    /// rapier's and must keep reading so, while the robots now default to `implicit_pd`.
     #[test]
     fn dynamics_are_read_written_and_checked() {
         let old: SolverSettings = serde_json::from_str(r#"{"solver_iterations": 1, "pgs_iterations": 4}"#).unwrap();
@@ -366,7 +373,7 @@ mod tests {
         assert!(err.contains("semi") && err.contains("crb_explicit"), "{err}");
         assert!(serde_json::from_str::<SolverSettings>(r#"{"solver_iterations": 1, "pgs_iterations": 4, "dynamics": "semi"}"#).is_err());
         for name in robot_names() {
-            assert_eq!(RobotConfig::builtin(name).unwrap().solver().dynamics, Dynamics::Fast, "{name}");
+            assert_eq!(RobotConfig::builtin(name).unwrap().solver().dynamics, Dynamics::ImplicitPd, "{name}");
         }
     }
 }

@@ -410,7 +410,8 @@ pub struct SolverArgs {
     pub pgs_iterations: Option<usize>,
     /// How the multibody's dynamics are computed, instead of the robot's: rapier (released rapier's), crb
     /// (composite-rigid-body mass matrix), crb_explicit (and explicit Coriolis terms), fast (and one solve per
-    /// contact link); see README, "Physics speed".
+    /// contact link), implicit_pd (and the PD actuators as implicit joint springs where clear of their effort
+    /// limit); see README, "Physics speed".
     #[arg(long)]
     pub dynamics: Option<Dynamics>,
 }

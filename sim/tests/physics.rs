@@ -87,7 +87,7 @@ fn forward_kinematics_matches_rapier_link_poses() {
 
 #[test]
 fn every_robot_stands_for_ten_seconds() {
-    for dynamics in [Dynamics::Rapier, Dynamics::Fast] {
+    for dynamics in [Dynamics::Rapier, Dynamics::Fast, Dynamics::ImplicitPd] {
         for t in templates_with(dynamics) {
             let report = ictrl_sim::stand(&t, 10.0).expect("stand");
             assert!(!report.fell, "{} fell under {dynamics}: {report:?}", report.robot);
@@ -182,7 +182,8 @@ fn the_dynamics_settings_agree_and_the_explicit_integrator_is_as_accurate() {
         for seed in 0..2 {
             for drop_m in [0.0, 0.2] {
                 let case = format!("{name}, seed {seed}, drop {drop_m} m");
-                let [rapier, crb, explicit, fast] = Dynamics::ALL.map(|d| run(&t, d, 1, seed, drop_m));
+                let [rapier, crb, explicit, fast] =
+                    [Dynamics::Rapier, Dynamics::Crb, Dynamics::CrbExplicit, Dynamics::Fast].map(|d| run(&t, d, 1, seed, drop_m));
                 for (what, (dq, dp)) in [("crb vs rapier", apart(&crb, &rapier)), ("fast vs crb_explicit", apart(&fast, &explicit))] {
                     assert!(dq < 1e-2 && dp < 1e-3, "{case}, {what}: {dq:.2e} rad, {dp:.2e} m apart");
                     rounding_q = rounding_q.max(dq);
@@ -220,7 +221,8 @@ fn the_dynamics_settings_agree_and_the_explicit_integrator_is_as_accurate() {
 #[test]
 fn random_targets_for_ten_thousand_steps_stay_finite() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
-    for t in templates_with(Dynamics::Rapier).into_iter().chain(templates_with(Dynamics::Fast)) {
+    let all = [Dynamics::Rapier, Dynamics::Fast, Dynamics::ImplicitPd].map(templates_with);
+    for t in all.into_iter().flatten() {
         let mut world = ictrl_sim::standing_world(&t).expect("world");
         for step in 0..10_000 {
             if step % 30 == 0 {
@@ -240,6 +242,7 @@ fn random_targets_for_ten_thousand_steps_stay_finite() {
 /// 900 steps with seeds 2 (`crb_explicit`) and 3 (`fast`). The bound must leave ordinary motion alone: it
 /// acts in no substep of standing for 10 s, and in under 5 % of 10 s of swinging every joint ±0.5 rad at
 /// 1 Hz around the stance (measured when written: 0 standing; 0–28 of 1,200 swinging, ATLAS the most).
+/// `implicit_pd`, explicit in the same way, is held to the same.
 #[test]
 fn violent_motion_stays_finite_with_explicit_bias_forces() {
     let data = DataDir::resolve(None).expect("data directory");
@@ -263,7 +266,7 @@ fn violent_motion_stays_finite_with_explicit_bias_forces() {
         assert!(swing < 60, "{name}: the bound acted in {swing} of 1,200 substeps of ordinary motion");
     }
     for name in ["h1", "g1"] {
-        for dynamics in [Dynamics::CrbExplicit, Dynamics::Fast] {
+        for dynamics in [Dynamics::CrbExplicit, Dynamics::Fast, Dynamics::ImplicitPd] {
             let mut robot = Robot::load(&data, name).expect(name);
             robot.config.dynamics = dynamics;
             let t = Arc::new(RobotTemplate::new(Arc::new(robot)).expect(name));
@@ -280,6 +283,70 @@ fn violent_motion_stays_finite_with_explicit_bias_forces() {
                 assert!(world.explicit_bias_caps() > 0, "{name} {dynamics:?} seed {seed}: the bound never acted");
             }
         }
+    }
+}
+
+/// `implicit_pd` simulates the PD law of the motor rows (`fast`) as implicit joint springs and dampers for
+/// the actuators clear of their effort limit: the same equations, solved exactly instead of by Gauss-Seidel.
+///
+/// - In the air with targets 0.02 rad away or nearer (no actuator near its limit, no contact), all springs: the same
+///   motion as the rows solved to convergence (64 iterations), to rounding, on all five robots.
+/// - Targets 0.5 rad away in the air (actuators at their limits for the first steps): the rows take the
+///   saturated actuators, and a spring rarely ends a step past its actuator's limit (<2 % of spring steps).
+/// - Both on the ground after a 2 mm drop, 60 steps: `implicit_pd` stays as close to the converged rows as
+///   `fast` with its 4–8 iterations does, within 3× (measured when written: 0.6–1.8×).
+#[test]
+fn implicit_pd_solves_the_motor_rows_law_exactly() {
+    let trace = |t: &Arc<RobotTemplate>, dynamics: Dynamics, pgs: Option<usize>, lift_m: f64, offset: f64| {
+        let robot = &t.robot;
+        let mut root = robot.standing_root();
+        root.translation.z += lift_m;
+        let state = RobotState::at_rest(root, robot.default_q_rad.clone());
+        // `offset` from the stance, or less where the PD torque of that offset would pass a quarter of the limit.
+        let targets: Vec<f64> = (0..robot.dof())
+            .map(|i| {
+                let (joint, kp) = (&robot.model.joints[i], robot.gains[i].kp);
+                let step = if offset < 0.1 { offset.min(0.25 * joint.effort_nm / kp) } else { offset };
+                (robot.default_q_rad[i] + step).min(joint.upper_rad)
+            })
+            .collect();
+        let own = robot.config.solver();
+        let solver = SolverSettings { dynamics, pgs_iterations: pgs.unwrap_or(own.pgs_iterations), ..own };
+        let params = WorldParams { solver: Some(solver), ..WorldParams::default() };
+        let mut world = RobotWorld::new(t.clone(), &state, &params).expect("world");
+        world.set_targets(&targets);
+        let q: Vec<Vec<f64>> = (0..60)
+            .map(|_| {
+                world.step();
+                world.q()
+            })
+            .collect();
+        (q, world.motor_row_steps(), world.spring_steps_past_limit())
+    };
+    let apart = |a: &[Vec<f64>], b: &[Vec<f64>]| {
+        a.iter().zip(b).flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs())).fold(0.0, f64::max)
+    };
+    for t in templates() {
+        let name = t.robot.name();
+        let springs = trace(&t, Dynamics::ImplicitPd, None, 2.0, 0.02);
+        let rows = trace(&t, Dynamics::Fast, Some(64), 2.0, 0.02);
+        assert_eq!(springs.1, 0, "{name}: an actuator 0.02 rad from its target was simulated as a row");
+        let d = apart(&springs.0, &rows.0);
+        assert!(d < 2e-4, "{name}: springs and converged rows {d:.2e} rad apart");
+
+        let (_, row_steps, past) = trace(&t, Dynamics::ImplicitPd, None, 2.0, 0.5);
+        let spring_steps = 60 * t.robot.dof() as u64 - row_steps;
+        assert!(row_steps > 0, "{name}: no actuator near its limit went to a row");
+        assert!(past * 50 < spring_steps, "{name}: {past} of {spring_steps} spring steps ended past the limit");
+
+        let converged = trace(&t, Dynamics::Fast, Some(64), 0.002, 0.3).0;
+        let fast = apart(&trace(&t, Dynamics::Fast, None, 0.002, 0.3).0, &converged);
+        let implicit = apart(&trace(&t, Dynamics::ImplicitPd, None, 0.002, 0.3).0, &converged);
+        eprintln!(
+            "{name}: in the air {d:.1e} rad; {past} of {spring_steps} spring steps past the limit; on the ground, from \
+             the converged rows: fast {fast:.3} rad, implicit_pd {implicit:.3} rad"
+        );
+        assert!(implicit < 3.0 * fast, "{name}: on the ground implicit_pd {implicit:.3} rad, fast {fast:.3} rad from the converged rows");
     }
 }
 
@@ -322,7 +389,7 @@ fn solver_settings_are_applied_and_checked() {
     assert_eq!(run(None), run(Some(own)), "None means the robot's own settings");
     let other = SolverSettings { solver_iterations: 4, pgs_iterations: 1, dynamics: Default::default() };
     assert_ne!(run(None), run(Some(other)), "other settings, other physics");
-    assert_eq!(own.dynamics, Dynamics::Fast, "the robots' default dynamics");
+    assert_eq!(own.dynamics, Dynamics::ImplicitPd, "the robots' default dynamics");
     assert_ne!(run(None), run(Some(SolverSettings { dynamics: Dynamics::Rapier, ..own })), "other dynamics, other physics");
     let bad = WorldParams { solver: Some(SolverSettings { solver_iterations: 0, pgs_iterations: 4, dynamics: Default::default() }), ..WorldParams::default() };
     let err = RobotWorld::new(t.clone(), &state(&t), &bad).err().expect("0 substeps refused");

@@ -21,4 +21,4 @@ pub fn released_multibody() -> bool {
 
 pub use template::{BodyTemplate, JointTemplate, RobotTemplate};
 pub use terrain::Terrain;
-pub use world::{BASE_FRICTION, FootContact, GRAVITY_M_S2, PHYSICS_DT_S, RobotState, RobotWorld, TOUCH_DISTANCE_M, WorldParams};
+pub use world::{BASE_FRICTION, FootContact, GRAVITY_M_S2, IMPLICIT_PD_SHARE, PHYSICS_DT_S, RobotState, RobotWorld, TOUCH_DISTANCE_M, WorldParams};

@@ -23,6 +23,13 @@ use super::template::RobotTemplate;
 use super::terrain::Terrain;
 use crate::error::{Result, SimError};
 
+/// rapier's index of a revolute joint's coordinate among a joint's six (three linear, then three angular).
+const ANGULAR_X: usize = 3;
+
+/// Under [`Dynamics::ImplicitPd`], an actuator whose PD torque at a step's start is beyond this share of its
+/// effort limit is simulated as a motor constraint row for the step (ours: measured in README, "Physics speed").
+pub const IMPLICIT_PD_SHARE: f64 = 0.5;
+
 /// Physics rate: 120 Hz (DESIGN.md §3).
 pub const PHYSICS_DT_S: f64 = 1.0 / 120.0;
 /// Friction coefficient of robot and ground before randomization (ours).
@@ -111,6 +118,16 @@ pub struct RobotWorld {
     effort: Vec<f64>,
     q_target_rad: Vec<f64>,
     torque_nm: Vec<f64>,
+    /// The PD law as implicit joint springs and dampers ([`Dynamics::ImplicitPd`]) instead of motor rows.
+    implicit_pd: bool,
+    /// Under `implicit_pd`, the actuators simulated as motor rows this step (near their effort limit).
+    near_limit: Vec<bool>,
+    /// rapier's damping of each actuated joint as built (its default), to which `implicit_pd` adds kd.
+    joint_damping: Vec<f32>,
+    /// Under `implicit_pd`, how many actuator-steps were simulated as motor rows.
+    motor_row_steps: u64,
+    /// Under `implicit_pd`, how many actuator-steps simulated as springs ended with a torque past the limit.
+    spring_steps_past_limit: u64,
     steps: u64,
     diverged: bool,
 }
@@ -122,7 +139,7 @@ fn rapier_dynamics(dynamics: Dynamics) -> MultibodyDynamics {
         Dynamics::Rapier => rapier,
         Dynamics::Crb => MultibodyDynamics { composite_rigid_body: true, ..rapier },
         Dynamics::CrbExplicit => MultibodyDynamics { composite_rigid_body: true, explicit_coriolis: true, ..rapier },
-        Dynamics::Fast => MultibodyDynamics::FAST,
+        Dynamics::Fast | Dynamics::ImplicitPd => MultibodyDynamics::FAST,
     }
 }
 
@@ -217,8 +234,8 @@ impl RobotWorld {
                 .local_frame1(convert::pose(&(joint.frame_in_parent * align)))
                 .local_frame2(convert::pose(&align))
                 .limits(JointAxis::AngX, [j.lower_rad as f32, j.upper_rad as f32])
-                .motor_model(JointAxis::AngX, MotorModel::ForceBased)
                 .build();
+            data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
             data.set_motor_position(
                 JointAxis::AngX,
                 state.q_rad[joint.dof] as f32,
@@ -248,6 +265,11 @@ impl RobotWorld {
             .map(|h| world.multibody_joints.rigid_body_link(*h).map(|l| l.id))
             .collect::<Option<Vec<_>>>()
             .ok_or_else(|| SimError::Physics("a body is not part of the multibody".into()))?;
+        let joint_damping = {
+            let mb = world.multibody_joints.get_multibody(multibody).ok_or_else(|| SimError::Physics("the robot's multibody vanished".into()))?;
+            let damping = mb.damping();
+            template.dof_body.iter().map(|&bi| mb.link(link_ids[bi]).map_or(0.0, |l| damping[l.assembly_id()])).collect()
+        };
 
         let mut out = Self {
             template,
@@ -263,6 +285,11 @@ impl RobotWorld {
             effort,
             q_target_rad: state.q_rad.clone(),
             torque_nm: vec![0.0; dof],
+            implicit_pd: solver.dynamics == Dynamics::ImplicitPd,
+            near_limit: vec![false; dof],
+            joint_damping,
+            motor_row_steps: 0,
+            spring_steps_past_limit: 0,
             steps: 0,
             diverged: false,
         };
@@ -298,7 +325,7 @@ impl RobotWorld {
         for (dof, &bi) in template.dof_body.iter().enumerate() {
             let link = mb.link(self.link_ids[bi]).ok_or_else(|| SimError::Physics("link vanished".into()))?;
             let a = link.assembly_id();
-            disp[a] = state.q_rad[dof] as f32 - link.joint().coords()[3];
+            disp[a] = state.q_rad[dof] as f32 - link.joint().coords()[ANGULAR_X];
             vel[a] = state.qd_rad_s[dof] as f32;
         }
         mb.apply_displacements(&disp);
@@ -315,6 +342,9 @@ impl RobotWorld {
     /// Sets the PD position targets (rad, policy order); they hold until changed.
     pub fn set_targets(&mut self, q_target_rad: &[f64]) {
         self.q_target_rad.copy_from_slice(q_target_rad);
+        if self.implicit_pd {
+            return; // `step` sets the springs
+        }
         let Some(mb) = self.world.multibody_joints.get_multibody_mut(self.multibody) else { return };
         for (dof, &bi) in self.template.dof_body.iter().enumerate() {
             if let Some(link) = mb.link_mut(self.link_ids[bi]) {
@@ -340,6 +370,11 @@ impl RobotWorld {
         for j in 0..q.len() {
             let tau = self.kp[j] * (self.q_target_rad[j] - q[j]) - self.kd[j] * qd[j];
             self.torque_nm[j] = tau.clamp(-self.effort[j], self.effort[j]);
+            self.near_limit[j] = tau.abs() > IMPLICIT_PD_SHARE * self.effort[j];
+        }
+        if self.implicit_pd {
+            self.motor_row_steps += self.near_limit.iter().filter(|r| **r).count() as u64;
+            self.set_implicit_pd();
         }
         // rapier asserts on non-finite intermediate values; a blown-up simulation must end the episode, not
         // the process.
@@ -347,7 +382,54 @@ impl RobotWorld {
         if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| world.step())).is_err() {
             self.diverged = true;
         }
+        if self.implicit_pd {
+            // An implicit spring and damper act with the state at the end of the step.
+            let (q, qd) = (self.q(), self.qd());
+            for j in (0..q.len()).filter(|&j| !self.near_limit[j]) {
+                self.torque_nm[j] = self.kp[j] * (self.q_target_rad[j] - q[j]) - self.kd[j] * qd[j];
+                self.spring_steps_past_limit += u64::from(self.torque_nm[j].abs() > self.effort[j]);
+            }
+        }
         self.steps += 1;
+    }
+
+    /// The PD law of [`Dynamics::ImplicitPd`] for the coming step. The same implicit PD law (the torque
+    /// `kp·(q* − q⁺) − kd·q̇⁺` at the end of the step) is simulated two ways: an actuator whose torque at the
+    /// step's start is within [`IMPLICIT_PD_SHARE`] of its effort limit as a joint spring of stiffness kp
+    /// towards its target and a joint damper of kd (rapier's, `dt·kd + dt²·kp` on the mass matrix's diagonal:
+    /// no constraint row, solved exactly with the rest of the dynamics), one nearer or past its limit as
+    /// rapier's motor constraint row, whose impulse the solver bounds by the limit (one solve and one
+    /// Gauss-Seidel row each).
+    fn set_implicit_pd(&mut self) {
+        let template = self.template.clone();
+        let Some(mb) = self.world.multibody_joints.get_multibody_mut(self.multibody) else { return };
+        for (dof, &bi) in template.dof_body.iter().enumerate() {
+            let Some(link) = mb.link_mut(self.link_ids[bi]) else { continue };
+            let (kp, kd, target) = (self.kp[dof] as f32, self.kd[dof] as f32, self.q_target_rad[dof] as f32);
+            let row = self.near_limit[dof];
+            let data = &mut link.joint.data;
+            if row {
+                data.set_motor_position(JointAxis::AngX, target, kp, kd);
+            } else {
+                data.motor_axes.remove(JointAxesMask::ANG_X);
+            }
+            link.joint.set_spring(ANGULAR_X, if row { 0.0 } else { kp }, target);
+            // rapier's own joint damping (0.1 N·m·s/rad on every revolute joint) stays, as under the rows.
+            let a = link.assembly_id();
+            mb.damping_mut()[a] = self.joint_damping[dof] + if row { 0.0 } else { kd };
+        }
+    }
+
+    /// Under [`Dynamics::ImplicitPd`], how many actuator-steps so far were simulated as motor rows (the
+    /// actuators near their effort limit); 0 under the other dynamics, where every actuator is a row.
+    pub fn motor_row_steps(&self) -> u64 {
+        self.motor_row_steps
+    }
+
+    /// Under [`Dynamics::ImplicitPd`], how many actuator-steps simulated as springs ended with a torque past
+    /// the effort limit (a spring has no bound; the margin [`IMPLICIT_PD_SHARE`] keeps this rare).
+    pub fn spring_steps_past_limit(&self) -> u64 {
+        self.spring_steps_past_limit
     }
 
     /// Number of physics steps taken.
@@ -398,7 +480,9 @@ impl RobotWorld {
             .collect()
     }
 
-    /// PD torques applied during the last step (N·m, policy order, clamped to the effort limits).
+    /// PD torques applied during the last step (N·m, policy order, clamped to the effort limits; under
+    /// [`Dynamics::ImplicitPd`] a spring's is the torque it applied, which its margin keeps within them, see
+    /// [`Self::spring_steps_past_limit`]).
     pub fn torques_nm(&self) -> &[f64] {
         &self.torque_nm
     }
