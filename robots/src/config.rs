@@ -223,10 +223,11 @@ pub enum Dynamics {
     CrbExplicit,
     /// And the contact rows of a link with several contact points solved once for the link.
     Fast,
-    /// And the PD actuators as implicit joint springs and dampers (rapier's own, on the mass matrix's
-    /// diagonal) instead of a motor constraint row per joint; an actuator whose PD torque at the start of a
-    /// step exceeds its effort limit applies that limit as a constant torque for the step, as MuJoCo clamps an
-    /// actuator's force. Changes the physics where actuators saturate (DESIGN.md §2).
+    /// And the PD actuators clear of their effort limits (torque at the step's start within half of it) as
+    /// rapier's implicit joint springs and dampers, on the mass matrix's diagonal, instead of a motor
+    /// constraint row each (the same PD law, solved exactly; the others stay rows, which clamp at the limit);
+    /// and the links other than the feet out of collision detection while they are far above the ground
+    /// (DESIGN.md §2).
     ImplicitPd,
 }
 

@@ -294,7 +294,7 @@ fn violent_motion_stays_finite_with_explicit_bias_forces() {
 /// - Targets 0.5 rad away in the air (actuators at their limits for the first steps): the rows take the
 ///   saturated actuators, and a spring rarely ends a step past its actuator's limit (<2 % of spring steps).
 /// - Both on the ground after a 2 mm drop, 60 steps: `implicit_pd` stays as close to the converged rows as
-///   `fast` with its 4–8 iterations does, within 3× (measured when written: 0.6–1.8×).
+///   `fast` with its 4–8 iterations does, within 3× (measured when written: 0.6–1.4×).
 #[test]
 fn implicit_pd_solves_the_motor_rows_law_exactly() {
     let trace = |t: &Arc<RobotTemplate>, dynamics: Dynamics, pgs: Option<usize>, lift_m: f64, offset: f64| {

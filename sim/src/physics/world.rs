@@ -30,6 +30,10 @@ const ANGULAR_X: usize = 3;
 /// effort limit is simulated as a motor constraint row for the step (ours: measured in README, "Physics speed").
 pub const IMPLICIT_PD_SHARE: f64 = 0.5;
 
+/// Under [`Dynamics::ImplicitPd`], a link other than the feet whose bounding sphere is this far above the
+/// highest ground takes no part in collision detection for the step (ours: links move centimetres per step).
+pub const DORMANT_MARGIN_M: f64 = 0.25;
+
 /// Physics rate: 120 Hz (DESIGN.md §3).
 pub const PHYSICS_DT_S: f64 = 1.0 / 120.0;
 /// Friction coefficient of robot and ground before randomization (ours).
@@ -113,6 +117,10 @@ pub struct RobotWorld {
     foot_colliders: [Vec<ColliderHandle>; 2],
     /// Non-foot colliders with the model link each belongs to.
     other_colliders: Vec<(ColliderHandle, usize)>,
+    /// Under `implicit_pd`, each non-foot collider's bounding sphere (centre in its body's frame, radius),
+    /// and the height above which it is dormant (see `wake_near_colliders`).
+    other_spheres: Vec<(Vector3<f64>, f64)>,
+    dormant_above_m: f64,
     kp: Vec<f64>,
     kd: Vec<f64>,
     effort: Vec<f64>,
@@ -185,6 +193,7 @@ impl RobotWorld {
         let mut body_handles = Vec::with_capacity(nb);
         let mut foot_colliders: [Vec<ColliderHandle>; 2] = [Vec::new(), Vec::new()];
         let mut other_colliders = Vec::new();
+        let mut other_spheres = Vec::new();
         for (bi, body) in template.bodies.iter().enumerate() {
             let pose = link_poses[body.link];
             let mut mass = body.mass;
@@ -209,6 +218,10 @@ impl RobotWorld {
                     foot_colliders[side].push(ch);
                 } else {
                     other_colliders.push((ch, body.link));
+                    let sphere = shape.compute_local_bounding_sphere();
+                    let c = sphere.center();
+                    let centre = in_body * nalgebra::Point3::new(c.x as f64, c.y as f64, c.z as f64);
+                    other_spheres.push((centre.coords, sphere.radius() as f64));
                 }
             }
             body_handles.push(handle);
@@ -280,6 +293,8 @@ impl RobotWorld {
             ground,
             foot_colliders,
             other_colliders,
+            other_spheres,
+            dormant_above_m: params.terrain.max_height_m() + DORMANT_MARGIN_M,
             kp,
             kd,
             effort,
@@ -375,6 +390,7 @@ impl RobotWorld {
         if self.implicit_pd {
             self.motor_row_steps += self.near_limit.iter().filter(|r| **r).count() as u64;
             self.set_implicit_pd();
+            self.wake_near_colliders();
         }
         // rapier asserts on non-finite intermediate values; a blown-up simulation must end the episode, not
         // the process.
@@ -417,6 +433,25 @@ impl RobotWorld {
             // rapier's own joint damping (0.1 N·m·s/rad on every revolute joint) stays, as under the rows.
             let a = link.assembly_id();
             mb.damping_mut()[a] = self.joint_damping[dof] + if row { 0.0 } else { kd };
+        }
+    }
+
+    /// Under [`Dynamics::ImplicitPd`], a collider of a link other than the feet whose bounding sphere is more
+    /// than [`DORMANT_MARGIN_M`] above the highest ground is disabled for the step: it cannot reach the ground
+    /// within one step, so rapier need not update its bounding box nor compute its contact with the ground
+    /// (the robot's own links do not collide). The feet are never disabled.
+    fn wake_near_colliders(&mut self) {
+        for ((ch, _), (centre, radius)) in self.other_colliders.iter().zip(&self.other_spheres) {
+            let Some(collider) = self.world.colliders.get(*ch) else { continue };
+            let Some(parent) = collider.parent() else { continue };
+            let body = convert::to_iso(self.world.bodies[parent].position());
+            let lowest = (body * nalgebra::Point3::from(*centre)).z - radius;
+            let near = lowest < self.dormant_above_m;
+            if collider.is_enabled() != near {
+                if let Some(collider) = self.world.colliders.get_mut(*ch) {
+                    collider.set_enabled(near);
+                }
+            }
         }
     }
 
@@ -574,6 +609,47 @@ fn touching(pair: &ContactPair) -> bool {
 mod tests {
     use super::*;
     use ictrl_robots::{DataDir, Robot};
+
+    /// Under `implicit_pd` the links other than the feet sleep out of collision detection while far above the
+    /// ground. Robots falling over (targets thrown across the joints' ranges, every robot, a few seeds): after
+    /// every step, each such collider whose bounding box comes within 5 cm of the ground is awake, links do
+    /// touch the ground (the fall is seen), and colliders did sleep.
+    #[test]
+    fn colliders_far_from_the_ground_sleep_and_wake_before_they_reach_it() {
+        use rand::{Rng, SeedableRng};
+        let data = DataDir::resolve(None).expect("data directory");
+        for name in ictrl_robots::robot_names() {
+            let mut robot = Robot::load(&data, name).expect(name);
+            robot.config.dynamics = Dynamics::ImplicitPd;
+            let template = Arc::new(RobotTemplate::new(Arc::new(robot)).expect(name));
+            let robot = &template.robot;
+            let (mut asleep, mut touched) = (0, 0);
+            for seed in 0..3 {
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                let mut root = robot.standing_root();
+                root.translation.z += 0.002;
+                let mut world =
+                    RobotWorld::new(template.clone(), &RobotState::at_rest(root, robot.default_q_rad.clone()), &WorldParams::default())
+                        .expect("world");
+                for step in 0..240 {
+                    if step % 20 == 0 {
+                        let q: Vec<f64> = robot.model.joints.iter().map(|j| rng.random_range(j.lower_rad..=j.upper_rad)).collect();
+                        world.set_targets(&q);
+                    }
+                    world.step();
+                    for (ch, _) in &world.other_colliders {
+                        let collider = &world.world.colliders[*ch];
+                        let low = collider.compute_aabb().mins.z as f64;
+                        assert!(collider.is_enabled() || low > 0.05, "{name} seed {seed} step {step}: asleep {low:.3} m up");
+                        asleep += usize::from(!collider.is_enabled());
+                    }
+                    touched += usize::from(world.non_foot_ground_contact());
+                }
+            }
+            assert!(asleep > 0, "{name}: no collider slept");
+            assert!(touched > 0, "{name}: no link but the feet ever touched the ground");
+        }
+    }
 
     /// rapier's patch skips forward kinematics at the start of a step when nothing it reads changed since
     /// the end of the last one. A state set between steps (here a teleport of the root and new joint angles
