@@ -226,8 +226,9 @@ pub enum Dynamics {
     /// And the PD actuators clear of their effort limits (torque at the step's start within half of it) as
     /// rapier's implicit joint springs and dampers, on the mass matrix's diagonal, instead of a motor
     /// constraint row each (the same PD law, solved exactly; the others stay rows, which clamp at the limit);
-    /// and the links other than the feet out of collision detection while they are far above the ground
-    /// (DESIGN.md §2).
+    /// and the links other than the feet out of collision detection while they are far above the ground;
+    /// and the mass matrix factorised along the kinematic tree instead of by a dense LU, with every contact
+    /// link's 6 solves done together (DESIGN.md §2).
     ImplicitPd,
 }
 

@@ -411,7 +411,8 @@ pub struct SolverArgs {
     /// How the multibody's dynamics are computed, instead of the robot's: rapier (released rapier's), crb
     /// (composite-rigid-body mass matrix), crb_explicit (and explicit Coriolis terms), fast (and one solve per
     /// contact link), implicit_pd (and the PD actuators as implicit joint springs where clear of their effort
-    /// limit, links far above the ground out of collision detection); see README, "Physics speed".
+    /// limit, links far above the ground out of collision detection, the mass matrix factorised along the
+    /// kinematic tree); see README, "Physics speed".
     #[arg(long)]
     pub dynamics: Option<Dynamics>,
 }

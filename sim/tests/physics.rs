@@ -125,6 +125,50 @@ fn the_composite_rigid_body_mass_matrix_equals_the_sum_over_links() {
     eprintln!("largest difference over all poses: {worst:.2e} of the largest entry");
 }
 
+/// Under `implicit_pd` the mass matrix is factorised along the kinematic tree (`M = Lᵀ·D·L`, no fill-in off
+/// the chains to the root) instead of by rapier's dense LU: its solutions must be as accurate as the LU's, in
+/// the same single precision, against a double-precision solve of the same matrix. Random poses of all five
+/// robots, right-hand sides with every degree of freedom non-zero and like a contact's (non-zero on one
+/// link's chain only). The LU's own error is ~1e-6 of the solution here; the test allows the tree's twice it,
+/// plus 1e-6.
+#[test]
+fn the_tree_factorisation_solves_the_mass_matrix_as_accurately_as_the_lu() {
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let (mut worst_tree, mut worst_lu): (f64, f64) = (0.0, 0.0);
+    for t in templates() {
+        let name = t.robot.name();
+        for pose in 0..8 {
+            let mut world = RobotWorld::new(t.clone(), &random_state(&t.robot, &mut rng), &WorldParams::default())
+                .expect("world");
+            world.step();
+            let m = world.mass_matrix(Dynamics::ImplicitPd).expect("mass matrix");
+            let n = m.nrows();
+            let mut b = nalgebra::DMatrix::<f32>::from_fn(n, 4, |_, _| rng.random_range(-1.0..1.0));
+            // A contact's column: zero but for the root's 6 and the last joint's chain (the rows above it).
+            let last = rng.random_range(6..n);
+            for r in 6..n {
+                if r > last {
+                    b[(r, 3)] = 0.0;
+                }
+            }
+            let (tree, tree_used) = world.mass_matrix_solve(Dynamics::ImplicitPd, &b).expect("solve");
+            let (lu, lu_tree) = world.mass_matrix_solve(Dynamics::Fast, &b).expect("solve");
+            assert!(tree_used, "{name}: implicit_pd did not factorise along the tree");
+            assert!(!lu_tree, "{name}: fast factorised along the tree");
+            let exact = m.cast::<f64>().lu().solve(&b.cast::<f64>()).expect("invertible");
+            let error = |x: &nalgebra::DMatrix<f32>| (x.clone().cast::<f64>() - &exact).amax() / exact.amax();
+            let (e_tree, e_lu) = (error(&tree), error(&lu));
+            worst_tree = worst_tree.max(e_tree);
+            worst_lu = worst_lu.max(e_lu);
+            assert!(
+                e_tree <= 2.0 * e_lu + 1e-6,
+                "{name}, pose {pose}: the tree's solution is {e_tree:.2e} off, the LU's {e_lu:.2e}"
+            );
+        }
+    }
+    eprintln!("largest error of a solution: tree {worst_tree:.2e}, LU {worst_lu:.2e} (of the largest entry)");
+}
+
 /// The dynamics settings against each other and against a finer simulation, in the regime a policy drives:
 /// the standing pose on the ground, and the same dropped from 0.2 m, joints moving at up to 1 rad/s towards
 /// PD targets within 0.3 rad of it, 60 steps (0.5 s), joint angles and root position compared after each.

@@ -147,7 +147,8 @@ fn rapier_dynamics(dynamics: Dynamics) -> MultibodyDynamics {
         Dynamics::Rapier => rapier,
         Dynamics::Crb => MultibodyDynamics { composite_rigid_body: true, ..rapier },
         Dynamics::CrbExplicit => MultibodyDynamics { composite_rigid_body: true, explicit_coriolis: true, ..rapier },
-        Dynamics::Fast | Dynamics::ImplicitPd => MultibodyDynamics::FAST,
+        Dynamics::Fast => MultibodyDynamics { tree_factorization: false, ..MultibodyDynamics::FAST },
+        Dynamics::ImplicitPd => MultibodyDynamics::FAST,
     }
 }
 
@@ -483,6 +484,27 @@ impl RobotWorld {
         let matrix = mb.mass_matrix(&self.world.bodies);
         mb.set_dynamics(own);
         Some(matrix)
+    }
+
+    /// Solves `M·x = b` for every column of `b` with the mass matrix of [`Self::mass_matrix`] as `dynamics`
+    /// factorises it (a dense LU, or along the kinematic tree under `implicit_pd`); also says whether it was
+    /// the tree factorisation. `None` without a multibody or if `b` has not one row per degree of freedom.
+    pub fn mass_matrix_solve(
+        &mut self,
+        dynamics: Dynamics,
+        b: &nalgebra::DMatrix<f32>,
+    ) -> Option<(nalgebra::DMatrix<f32>, bool)> {
+        let mb = self.world.multibody_joints.get_multibody_mut(self.multibody)?;
+        let own = mb.dynamics();
+        mb.set_dynamics(rapier_dynamics(dynamics));
+        let dofs = mb.mass_matrix(&self.world.bodies).nrows();
+        let solved = (b.nrows() == dofs).then(|| {
+            let mut x = b.clone();
+            mb.solve_augmented_mass_mut(&mut x);
+            (x, mb.tree_factorized())
+        });
+        mb.set_dynamics(own);
+        solved
     }
 
     /// How many substeps so far had the energy of their explicit Coriolis, centripetal and gyroscopic forces
