@@ -207,12 +207,16 @@ impl RobotWorld {
                 .build();
             let handle = world.bodies.insert(rb);
             for (shape, in_body) in &body.shapes {
-                let collider = ColliderBuilder::new(shape.clone())
+                let mut collider = ColliderBuilder::new(shape.clone())
                     .position(convert::pose(in_body))
                     // The body's mass comes from the URDF inertias; skip computing hull mass properties.
                     .mass_properties(MassProperties::new(Vector::ZERO, 0.0, Vector::ZERO))
                     .friction(friction)
                     .build();
+                // Under `implicit_pd` the broad phase bounds a hull by its local box carried with the link
+                // rather than by a pass over its vertices every step (the feet's hulls have ~200); contacts
+                // are still computed from the hull.
+                collider.set_local_aabb_bound(solver.dynamics == Dynamics::ImplicitPd);
                 let ch = world.colliders.insert_with_parent(collider, handle, &mut world.bodies);
                 if body.is_foot {
                     let side = usize::from(template.link_body[robot.right_foot_link].0 == bi);
@@ -670,6 +674,43 @@ mod tests {
             }
             assert!(asleep > 0, "{name}: no collider slept");
             assert!(touched > 0, "{name}: no link but the feet ever touched the ground");
+        }
+    }
+
+    /// Under `implicit_pd` the broad phase bounds each hull by its local box carried with the link (see
+    /// `RobotWorld::new`); that box must hold the hull's exact box however the link is turned, or rapier could
+    /// miss a contact. The robots are thrown about by random targets.
+    #[test]
+    fn the_broad_phase_box_of_every_hull_holds_its_exact_box() {
+        use rand::{Rng, SeedableRng};
+        let data = DataDir::resolve(None).expect("data directory");
+        for name in ictrl_robots::robot_names() {
+            let mut robot = Robot::load(&data, name).expect(name);
+            robot.config.dynamics = Dynamics::ImplicitPd;
+            let template = Arc::new(RobotTemplate::new(Arc::new(robot)).expect(name));
+            let robot = &template.robot;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+            let state = RobotState::at_rest(robot.standing_root(), robot.default_q_rad.clone());
+            let mut world = RobotWorld::new(template.clone(), &state, &WorldParams::default()).expect("world");
+            let mut looser = 0.0f32;
+            for step in 0..120 {
+                if step % 20 == 0 {
+                    let q: Vec<f64> = robot.model.joints.iter().map(|j| rng.random_range(j.lower_rad..=j.upper_rad)).collect();
+                    world.set_targets(&q);
+                }
+                world.step();
+                let hulls = world.other_colliders.iter().map(|(ch, _)| ch).chain(world.foot_colliders.iter().flatten());
+                for ch in hulls {
+                    let collider = &world.world.colliders[*ch];
+                    assert!(collider.local_aabb_bound(), "{name}: a hull without the bound");
+                    let (bound, exact) = (collider.compute_collision_aabb(0.0), collider.compute_aabb());
+                    let (below, above) = ((exact.mins - bound.mins).min_element(), (bound.maxs - exact.maxs).min_element());
+                    assert!(below >= -1e-5 && above >= -1e-5, "{name} step {step}: bound {bound:?} does not hold {exact:?}");
+                    looser = looser.max((bound.extents() - exact.extents()).max_element());
+                }
+            }
+            // Turned links make the bound looser than the exact box (a sign that it is the carried box at all).
+            assert!(looser > 1e-3, "{name}: the bounds were never looser than the exact boxes ({looser})");
         }
     }
 
