@@ -642,12 +642,10 @@ mod tests {
     /// touch the ground (the fall is seen), and colliders did sleep.
     #[test]
     fn colliders_far_from_the_ground_sleep_and_wake_before_they_reach_it() {
-        use rand::{Rng, SeedableRng};
+        use rand::SeedableRng;
         let data = DataDir::resolve(None).expect("data directory");
         for name in ictrl_robots::robot_names() {
-            let mut robot = Robot::load(&data, name).expect(name);
-            robot.config.dynamics = Dynamics::ImplicitPd;
-            let template = Arc::new(RobotTemplate::new(Arc::new(robot)).expect(name));
+            let template = implicit_pd_template(&data, name);
             let robot = &template.robot;
             let (mut asleep, mut touched) = (0, 0);
             for seed in 0..3 {
@@ -659,8 +657,7 @@ mod tests {
                         .expect("world");
                 for step in 0..240 {
                     if step % 20 == 0 {
-                        let q: Vec<f64> = robot.model.joints.iter().map(|j| rng.random_range(j.lower_rad..=j.upper_rad)).collect();
-                        world.set_targets(&q);
+                        world.set_targets(&random_targets(robot, &mut rng));
                     }
                     world.step();
                     for (ch, _) in &world.other_colliders {
@@ -677,17 +674,27 @@ mod tests {
         }
     }
 
+    /// A robot's template under `implicit_pd`, the setting of the collision-detection shortcuts tested here.
+    fn implicit_pd_template(data: &DataDir, name: &str) -> Arc<RobotTemplate> {
+        let mut robot = Robot::load(data, name).expect(name);
+        robot.config.dynamics = Dynamics::ImplicitPd;
+        Arc::new(RobotTemplate::new(Arc::new(robot)).expect(name))
+    }
+
+    /// PD targets drawn uniformly over each joint's range (they throw a robot about).
+    fn random_targets(robot: &Robot, rng: &mut impl rand::Rng) -> Vec<f64> {
+        robot.model.joints.iter().map(|j| rng.random_range(j.lower_rad..=j.upper_rad)).collect()
+    }
+
     /// Under `implicit_pd` the broad phase bounds each hull by its local box carried with the link (see
     /// `RobotWorld::new`); that box must hold the hull's exact box however the link is turned, or rapier could
     /// miss a contact. The robots are thrown about by random targets.
     #[test]
     fn the_broad_phase_box_of_every_hull_holds_its_exact_box() {
-        use rand::{Rng, SeedableRng};
+        use rand::SeedableRng;
         let data = DataDir::resolve(None).expect("data directory");
         for name in ictrl_robots::robot_names() {
-            let mut robot = Robot::load(&data, name).expect(name);
-            robot.config.dynamics = Dynamics::ImplicitPd;
-            let template = Arc::new(RobotTemplate::new(Arc::new(robot)).expect(name));
+            let template = implicit_pd_template(&data, name);
             let robot = &template.robot;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
             let state = RobotState::at_rest(robot.standing_root(), robot.default_q_rad.clone());
@@ -695,8 +702,7 @@ mod tests {
             let mut looser = 0.0f32;
             for step in 0..120 {
                 if step % 20 == 0 {
-                    let q: Vec<f64> = robot.model.joints.iter().map(|j| rng.random_range(j.lower_rad..=j.upper_rad)).collect();
-                    world.set_targets(&q);
+                    world.set_targets(&random_targets(robot, &mut rng));
                 }
                 world.step();
                 let hulls = world.other_colliders.iter().map(|(ch, _)| ch).chain(world.foot_colliders.iter().flatten());
