@@ -717,6 +717,10 @@ mod tests {
             }
             // Turned links make the bound looser than the exact box (a sign that it is the carried box at all).
             assert!(looser > 1e-3, "{name}: the bounds were never looser than the exact boxes ({looser})");
+            // An unbounded shape (the ground's half-space) has no local box to carry: it keeps its own.
+            let ground = world.world.colliders.get_mut(world.ground).expect("ground collider");
+            ground.set_local_aabb_bound(true);
+            assert!(!ground.local_aabb_bound(), "{name}: the half-space took a local bound");
         }
     }
 
