@@ -155,6 +155,10 @@ pub struct RobotConfig {
     /// were trained in (theirs is recorded), so this only decides new runs, PD-only rollouts and benchmarks.
     #[serde(default = "default_dynamics")]
     pub dynamics: Dynamics,
+    /// How far apart a link and the ground (or two links) may be for their contact to stay in the solver, in
+    /// metres (rapier's prediction distance). Default 1.5 cm; like `dynamics`, policies keep theirs.
+    #[serde(default = "default_prediction_distance_m")]
+    pub prediction_distance_m: f64,
     pub groups: Groups,
     /// Non-fixed URDF joints beyond the paper's DoF: locked at 0 (DESIGN.md §2).
     #[serde(default)]
@@ -181,6 +185,22 @@ fn default_dynamics() -> Dynamics {
     Dynamics::ImplicitPd
 }
 
+/// A new run's prediction distance (m): see [`SolverSettings::prediction_distance_m`].
+fn default_prediction_distance_m() -> f64 {
+    0.015
+}
+
+/// rapier's own prediction distance (m), that of every policy trained before the setting was recorded.
+pub const RAPIER_PREDICTION_DISTANCE_M: f64 = 0.02;
+
+fn rapier_prediction_distance_m() -> f64 {
+    RAPIER_PREDICTION_DISTANCE_M
+}
+
+fn is_rapier_prediction_distance_m(d: &f64) -> bool {
+    *d == RAPIER_PREDICTION_DISTANCE_M
+}
+
 /// How rapier solves one physics step: `solver_iterations` substeps of `pgs_iterations` Gauss-Seidel
 /// iterations each. A policy is tied to the settings it was trained with (closed-loop control is sensitive to
 /// the integrator), so checkpoints record them and rollouts of a policy use them.
@@ -194,12 +214,23 @@ fn default_dynamics() -> Dynamics {
 /// `dynamics` is how each substep computes the multibody's mass matrix, free accelerations and constraint
 /// rows ([`Dynamics`]); files written before it existed have none and read as `rapier`, the physics they
 /// were trained in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SolverSettings {
     pub solver_iterations: usize,
     pub pgs_iterations: usize,
     #[serde(default, skip_serializing_if = "Dynamics::is_rapier")]
     pub dynamics: Dynamics,
+    /// How far apart two colliders may be for rapier to keep their contact in the solver, in metres (rapier's
+    /// `normalized_prediction_distance`, our unit being the metre). Such a speculative contact pushes only if
+    /// the gap would close within the step; rapier also keeps a farther contact that closes within a step at
+    /// the velocities the step starts with, so the margin covers what the step's own accelerations add.
+    /// rapier's 2 cm keeps, for instance, the contacts of BRUCE's shins, which hang 2.0 cm above the ground
+    /// when it stands: nine rows each every step that never push, a fifth of the step's cost. At 1.5 cm (the
+    /// robots' default since this setting exists) they are gone, and links thrown onto the ground go in as
+    /// deep as with 2 cm, where 1 cm and 5 mm let them go deeper (sim/src/physics/world.rs's test). Files
+    /// written before it existed have none and read as 2 cm, the physics they were trained in.
+    #[serde(default = "rapier_prediction_distance_m", skip_serializing_if = "is_rapier_prediction_distance_m")]
+    pub prediction_distance_m: f64,
 }
 
 /// How the physics computes a multibody's dynamics each substep, in the order the changes were made and
@@ -270,12 +301,15 @@ impl std::str::FromStr for Dynamics {
 }
 
 impl SolverSettings {
-    /// Both counts between 1 and 64.
+    /// Both counts between 1 and 64, the prediction distance between 0 and 10 cm.
     pub fn validate(&self) -> std::result::Result<(), String> {
         for (name, n) in [("solver_iterations", self.solver_iterations), ("pgs_iterations", self.pgs_iterations)] {
             if !(1..=64).contains(&n) {
                 return Err(format!("{name} must be between 1 and 64, got {n}"));
             }
+        }
+        if !(0.0..=0.1).contains(&self.prediction_distance_m) {
+            return Err(format!("prediction_distance_m must be between 0 and 0.1 (m), got {}", self.prediction_distance_m));
         }
         Ok(())
     }
@@ -310,6 +344,7 @@ impl RobotConfig {
             solver_iterations: self.solver_iterations,
             pgs_iterations: self.pgs_iterations,
             dynamics: self.dynamics,
+            prediction_distance_m: self.prediction_distance_m,
         }
     }
 
@@ -376,6 +411,32 @@ mod tests {
         assert!(serde_json::from_str::<SolverSettings>(r#"{"solver_iterations": 1, "pgs_iterations": 4, "dynamics": "semi"}"#).is_err());
         for name in robot_names() {
             assert_eq!(RobotConfig::builtin(name).unwrap().solver().dynamics, Dynamics::ImplicitPd, "{name}");
+        }
+    }
+
+    /// Settings written before the prediction distance was recorded read as rapier's 2 cm, the physics they
+    /// were trained in, and are rewritten unchanged; the robots' default is 1.5 cm, written out; the
+    /// distance is checked.
+    #[test]
+    fn the_prediction_distance_is_read_written_and_checked() {
+        let old: SolverSettings = serde_json::from_str(r#"{"solver_iterations": 1, "pgs_iterations": 4, "dynamics": "implicit_pd"}"#).unwrap();
+        assert_eq!(old.prediction_distance_m, RAPIER_PREDICTION_DISTANCE_M);
+        assert_eq!(
+            serde_json::to_string(&old).unwrap(),
+            r#"{"solver_iterations":1,"pgs_iterations":4,"dynamics":"implicit_pd"}"#,
+            "unchanged on rewrite"
+        );
+        for name in robot_names() {
+            let new = RobotConfig::builtin(name).unwrap().solver();
+            assert_eq!(new.prediction_distance_m, 0.015, "{name}");
+            let text = serde_json::to_string(&new).unwrap();
+            assert!(text.contains(r#""prediction_distance_m":0.015"#), "{text}");
+            assert_eq!(serde_json::from_str::<SolverSettings>(&text).unwrap(), new);
+            new.validate().unwrap();
+        }
+        for bad in [-0.001, 0.2, f64::NAN, f64::INFINITY] {
+            let err = SolverSettings { prediction_distance_m: bad, ..old }.validate().unwrap_err();
+            assert!(err.contains("prediction_distance_m"), "{err}");
         }
     }
 }

@@ -415,18 +415,27 @@ pub struct SolverArgs {
     /// kinematic tree); see README, "Physics speed".
     #[arg(long)]
     pub dynamics: Option<Dynamics>,
+    /// How far apart two colliders may be for their contact to stay in the solver, in metres (default the
+    /// robot's, 0.015; policies trained before the setting existed play at rapier's 0.02)
+    #[arg(long)]
+    pub prediction_distance_m: Option<f64>,
 }
 
 impl SolverArgs {
     /// `base` with the settings given here replaced, checked; `None` when none are given.
     pub fn over(&self, base: SolverSettings) -> anyhow::Result<Option<SolverSettings>> {
-        if self.solver_iterations.is_none() && self.pgs_iterations.is_none() && self.dynamics.is_none() {
+        if self.solver_iterations.is_none()
+            && self.pgs_iterations.is_none()
+            && self.dynamics.is_none()
+            && self.prediction_distance_m.is_none()
+        {
             return Ok(None);
         }
         let s = SolverSettings {
             solver_iterations: self.solver_iterations.unwrap_or(base.solver_iterations),
             pgs_iterations: self.pgs_iterations.unwrap_or(base.pgs_iterations),
             dynamics: self.dynamics.unwrap_or(base.dynamics),
+            prediction_distance_m: self.prediction_distance_m.unwrap_or(base.prediction_distance_m),
         };
         s.validate().map_err(|e| anyhow::anyhow!("--{}", e.replace('_', "-")))?;
         Ok(Some(s))

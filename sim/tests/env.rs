@@ -200,8 +200,8 @@ impl ictrl_sim::env::Policy for TrainedIn {
 #[test]
 fn a_policy_runs_in_the_physics_it_was_trained_in_unless_told_otherwise() {
     use ictrl_robots::SolverSettings;
-    let trained = SolverSettings { solver_iterations: 4, pgs_iterations: 1, dynamics: Default::default() };
-    let chosen = SolverSettings { solver_iterations: 2, pgs_iterations: 2, dynamics: Default::default() };
+    let trained = SolverSettings { solver_iterations: 4, pgs_iterations: 1, dynamics: Default::default(), prediction_distance_m: 0.02 };
+    let chosen = SolverSettings { solver_iterations: 2, pgs_iterations: 2, dynamics: Default::default(), prediction_distance_m: 0.02 };
     let policy = TrainedIn(trained);
     assert_eq!(EnvConfig::evaluation().for_policy(&policy).solver, Some(trained));
     let explicit = EnvConfig { solver: Some(chosen), ..EnvConfig::evaluation() };
@@ -221,7 +221,7 @@ fn a_policy_runs_in_the_physics_it_was_trained_in_unless_told_otherwise() {
         rewards
     };
     assert_ne!(walk(EnvConfig::evaluation().for_policy(&policy)), walk(EnvConfig::evaluation()));
-    let bad = EnvConfig { solver: Some(SolverSettings { solver_iterations: 1, pgs_iterations: 0, dynamics: Default::default() }), ..EnvConfig::evaluation() };
+    let bad = EnvConfig { solver: Some(SolverSettings { solver_iterations: 1, pgs_iterations: 0, dynamics: Default::default(), prediction_distance_m: 0.02 }), ..EnvConfig::evaluation() };
     let err = ImitationEnv::new(t.clone(), bad).err().expect("0 iterations refused");
     assert!(err.to_string().contains("pgs_iterations"), "{err}");
 }

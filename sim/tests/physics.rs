@@ -431,11 +431,11 @@ fn solver_settings_are_applied_and_checked() {
     };
     let own = t.robot.config.solver();
     assert_eq!(run(None), run(Some(own)), "None means the robot's own settings");
-    let other = SolverSettings { solver_iterations: 4, pgs_iterations: 1, dynamics: Default::default() };
+    let other = SolverSettings { solver_iterations: 4, pgs_iterations: 1, dynamics: Default::default(), prediction_distance_m: 0.02 };
     assert_ne!(run(None), run(Some(other)), "other settings, other physics");
     assert_eq!(own.dynamics, Dynamics::ImplicitPd, "the robots' default dynamics");
     assert_ne!(run(None), run(Some(SolverSettings { dynamics: Dynamics::Rapier, ..own })), "other dynamics, other physics");
-    let bad = WorldParams { solver: Some(SolverSettings { solver_iterations: 0, pgs_iterations: 4, dynamics: Default::default() }), ..WorldParams::default() };
+    let bad = WorldParams { solver: Some(SolverSettings { solver_iterations: 0, pgs_iterations: 4, dynamics: Default::default(), prediction_distance_m: 0.02 }), ..WorldParams::default() };
     let err = RobotWorld::new(t.clone(), &state(&t), &bad).err().expect("0 substeps refused");
     assert!(err.to_string().contains("solver_iterations"), "{err}");
 }

@@ -184,6 +184,8 @@ impl RobotWorld {
         // step, which rapier's speculative contacts catch without sweeping; the shipped policy's evaluation is
         // the same with and without it.
         world.integration_parameters.max_ccd_substeps = 0;
+        // `length_unit` is 1 (metres), so the normalised distance is the distance.
+        world.integration_parameters.normalized_prediction_distance = solver.prediction_distance_m as f32;
 
         let friction = (BASE_FRICTION * params.friction_scale) as f32;
         let ground = params.terrain.insert(&mut world, friction);
@@ -679,6 +681,83 @@ mod tests {
         let mut robot = Robot::load(data, name).expect(name);
         robot.config.dynamics = Dynamics::ImplicitPd;
         Arc::new(RobotTemplate::new(Arc::new(robot)).expect(name))
+    }
+
+    /// The deepest penetration (m, positive inside) of any ground contact point of `world` now.
+    fn deepest_ground_penetration(world: &RobotWorld) -> f64 {
+        world
+            .world
+            .narrow_phase
+            .contact_pairs_with(world.ground)
+            .flat_map(|pair| pair.manifolds().iter().flat_map(|m| m.points.iter().map(|p| -p.dist as f64)))
+            .fold(0.0, f64::max)
+    }
+
+    /// The robots' prediction distance (1.5 cm, `SolverSettings::prediction_distance_m`) against rapier's 2 cm.
+    /// Standing, BRUCE's shins hang 2.0 cm above the ground: with 2 cm their speculative contacts (nine rows
+    /// per shin every step) are in the solver, with 1.5 cm they are not, and the feet's are in both. Thrown
+    /// about by random targets, the five robots' links hit the ground about as deep as with 2 cm: the steps with
+    /// a point more than 1 cm inside the ground are within a quarter of 2 cm's (5 mm fails this for all five
+    /// robots, 1 cm for three).
+    #[test]
+    fn the_prediction_distance_drops_resting_gaps_and_still_catches_impacts() {
+        use rand::SeedableRng;
+        let data = DataDir::resolve(None).expect("data directory");
+        let world_with = |template: &Arc<RobotTemplate>, prediction_m: f64, lift_m: f64| {
+            let robot = &template.robot;
+            assert_eq!(robot.config.prediction_distance_m, 0.015, "the robots' default");
+            let solver = SolverSettings { prediction_distance_m: prediction_m, ..robot.config.solver() };
+            let mut root = robot.standing_root();
+            root.translation.z += lift_m;
+            let state = RobotState::at_rest(root, robot.default_q_rad.clone());
+            let world = RobotWorld::new(template.clone(), &state, &WorldParams { solver: Some(solver), ..WorldParams::default() })
+                .expect("world");
+            assert_eq!(world.world.integration_parameters.prediction_distance(), prediction_m as f32);
+            world
+        };
+        let bruce = implicit_pd_template(&data, "bruce");
+        for (prediction_m, shins_in_solver) in [(0.015, false), (0.02, true)] {
+            let mut world = world_with(&bruce, prediction_m, 0.002);
+            for _ in 0..120 {
+                world.step();
+            }
+            assert!(world.foot_contacts().iter().all(|c| c.in_contact), "BRUCE stands on both feet");
+            let in_solver: Vec<&str> = world
+                .other_colliders
+                .iter()
+                .filter(|(ch, _)| {
+                    let pair = world.world.narrow_phase.contact_pair(world.ground, *ch);
+                    pair.is_some_and(|pair| pair.manifolds().iter().any(|m| !m.data.solver_contacts.is_empty()))
+                })
+                .map(|(_, link)| bruce.robot.model.links[*link].name.as_str())
+                .collect();
+            assert_eq!(!in_solver.is_empty(), shins_in_solver, "prediction {prediction_m} m: in the solver: {in_solver:?}");
+        }
+        for name in ictrl_robots::robot_names() {
+            let template = implicit_pd_template(&data, name);
+            let robot = &template.robot;
+            let mut deep_steps = [0usize; 2];
+            for (k, prediction_m) in [0.015, 0.02].into_iter().enumerate() {
+                for seed in 0..3 {
+                    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                    let mut world = world_with(&template, prediction_m, 0.3);
+                    for step in 0..240 {
+                        if step % 20 == 0 {
+                            world.set_targets(&random_targets(robot, &mut rng));
+                        }
+                        world.step();
+                        deep_steps[k] += usize::from(deepest_ground_penetration(&world) > 0.01);
+                    }
+                }
+            }
+            eprintln!("{name}: steps with a point over 1 cm deep: {} with 1.5 cm, {} with 2 cm", deep_steps[0], deep_steps[1]);
+            assert!(
+                deep_steps[0] as f64 <= 1.25 * deep_steps[1] as f64 + 5.0,
+                "{name}: {} steps over 1 cm deep with 1.5 cm against {} with 2 cm",
+                deep_steps[0],
+                deep_steps[1]
+            );
+        }
     }
 
     /// PD targets drawn uniformly over each joint's range (they throw a robot about).
