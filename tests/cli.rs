@@ -77,13 +77,18 @@ fn solver_settings_change_what_stand_measures() {
     let (four, one) = (stand("4"), stand("1"));
     assert_eq!(four["fell"], false, "{four}");
     assert_ne!(four["max_abs_joint_err_rad"], one["max_abs_joint_err_rad"], "the setting reaches the physics");
+    // The prediction distance too: with rapier's 2 cm a standing BRUCE also solves its shins' speculative
+    // contacts, which never push but change the solver's order.
+    let at = |m: &str| json(&ictrl(&["stand", "--robot", "bruce", "--seconds", "1", "--prediction-distance-m", m, "--json"]));
+    assert_ne!(at("0.015")["max_abs_joint_err_rad"], at("0.02")["max_abs_joint_err_rad"], "the distance reaches the physics");
 }
 
 #[test]
 fn bad_solver_and_training_options_are_refused_with_a_message() {
     let kl_dir = std::env::temp_dir().join(format!("ictrl-cli-kl-{}", std::process::id())).display().to_string();
-    let cases: [(&[&str], &str); 11] = [
+    let cases: [(&[&str], &str); 12] = [
         (&["stand", "--robot", "bruce", "--pgs-iterations", "0"], "--pgs-iterations must be between 1 and 64, got 0"),
+        (&["bench", "sim", "--robot", "bruce", "--prediction-distance-m", "NaN"], "--prediction-distance-m must be between 0 and 0.1 (m), got NaN"),
         (&["stand", "--robot", "bruce", "--dynamics", "semi"], "unknown dynamics 'semi' (one of rapier, crb, crb_explicit, fast, implicit_pd)"),
         (&["bench", "sim", "--robot", "bruce", "--steps", "0"], "--steps must be at least 1"),
         (&["stand", "--robot", "bruce", "--solver-iterations", "65"], "--solver-iterations must be between 1 and 64"),

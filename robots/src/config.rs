@@ -348,6 +348,13 @@ impl RobotConfig {
         }
     }
 
+    /// Makes `solver` this robot's physics solver settings (what [`RobotConfig::solver`] returns).
+    pub fn set_solver(&mut self, solver: SolverSettings) {
+        let SolverSettings { solver_iterations, pgs_iterations, dynamics, prediction_distance_m } = solver;
+        (self.solver_iterations, self.pgs_iterations, self.dynamics, self.prediction_distance_m) =
+            (solver_iterations, pgs_iterations, dynamics, prediction_distance_m);
+    }
+
     /// Actuated joint names in policy order (legs, torso, arms) with their group.
     pub fn actuated(&self) -> Vec<(&str, JointGroup)> {
         let g = &self.groups;
@@ -431,6 +438,9 @@ mod tests {
             assert_eq!(new.prediction_distance_m, 0.015, "{name}");
             let text = serde_json::to_string(&new).unwrap();
             assert!(text.contains(r#""prediction_distance_m":0.015"#), "{text}");
+            let mut config = RobotConfig::builtin(name).unwrap();
+            config.set_solver(old);
+            assert_eq!(config.solver(), old, "{name}: set_solver sets every setting");
             assert_eq!(serde_json::from_str::<SolverSettings>(&text).unwrap(), new);
             new.validate().unwrap();
         }

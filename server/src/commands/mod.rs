@@ -66,8 +66,7 @@ pub fn run(cli: Cli) -> Result<()> {
 pub fn load_robot(data: &DataDir, name: &str, solver: &SolverArgs) -> Result<std::sync::Arc<ictrl_robots::Robot>> {
     let mut robot = ictrl_robots::Robot::load(data, name)?;
     if let Some(s) = solver.over(robot.config.solver())? {
-        (robot.config.solver_iterations, robot.config.pgs_iterations, robot.config.dynamics) =
-            (s.solver_iterations, s.pgs_iterations, s.dynamics);
+        robot.config.set_solver(s);
     }
     Ok(std::sync::Arc::new(robot))
 }
