@@ -697,8 +697,8 @@ mod tests {
     /// Standing, BRUCE's shins hang 2.0 cm above the ground: with 2 cm their speculative contacts (nine rows
     /// per shin every step) are in the solver, with 1.5 cm they are not, and the feet's are in both. Thrown
     /// about by random targets, the five robots' links hit the ground about as deep as with 2 cm: the steps with
-    /// a point more than 1 cm inside the ground are within a quarter of 2 cm's (5 mm fails this for all five
-    /// robots, 1 cm for three).
+    /// a point more than 1 cm inside the ground are within a quarter of 2 cm's (plus 5). 1 cm and 5 mm are
+    /// measured too and fail that for some robots (the counts the docs quote: `--nocapture`).
     #[test]
     fn the_prediction_distance_drops_resting_gaps_and_still_catches_impacts() {
         use rand::SeedableRng;
@@ -733,11 +733,14 @@ mod tests {
                 .collect();
             assert_eq!(!in_solver.is_empty(), shins_in_solver, "prediction {prediction_m} m: in the solver: {in_solver:?}");
         }
+        let distances = [0.005, 0.01, 0.015, 0.02];
+        let within = |steps: usize, of_2cm: usize| steps as f64 <= 1.25 * of_2cm as f64 + 5.0;
+        let mut shorter_fail = [0usize; 2];
         for name in ictrl_robots::robot_names() {
             let template = implicit_pd_template(&data, name);
             let robot = &template.robot;
-            let mut deep_steps = [0usize; 2];
-            for (k, prediction_m) in [0.015, 0.02].into_iter().enumerate() {
+            let mut deep_steps = [0usize; 4];
+            for (k, prediction_m) in distances.into_iter().enumerate() {
                 for seed in 0..3 {
                     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
                     let mut world = world_with(&template, prediction_m, 0.3);
@@ -750,14 +753,14 @@ mod tests {
                     }
                 }
             }
-            eprintln!("{name}: steps with a point over 1 cm deep: {} with 1.5 cm, {} with 2 cm", deep_steps[0], deep_steps[1]);
-            assert!(
-                deep_steps[0] as f64 <= 1.25 * deep_steps[1] as f64 + 5.0,
-                "{name}: {} steps over 1 cm deep with 1.5 cm against {} with 2 cm",
-                deep_steps[0],
-                deep_steps[1]
-            );
+            eprintln!("{name}: steps with a point over 1 cm deep at 5 mm, 1 cm, 1.5 cm, 2 cm: {deep_steps:?}");
+            assert!(within(deep_steps[2], deep_steps[3]), "{name}: {deep_steps:?} steps over 1 cm deep (5 mm, 1 cm, 1.5 cm, 2 cm)");
+            for k in 0..2 {
+                shorter_fail[k] += usize::from(!within(deep_steps[k], deep_steps[3]));
+            }
         }
+        // The bound tells distances apart: the shorter ones fail it.
+        assert!(shorter_fail.iter().all(|&n| n > 0), "5 mm and 1 cm failed for {shorter_fail:?} robots");
     }
 
     /// PD targets drawn uniformly over each joint's range (they throw a robot about).
