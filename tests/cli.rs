@@ -77,10 +77,10 @@ fn solver_settings_change_what_stand_measures() {
     let (four, one) = (stand("4"), stand("1"));
     assert_eq!(four["fell"], false, "{four}");
     assert_ne!(four["max_abs_joint_err_rad"], one["max_abs_joint_err_rad"], "the setting reaches the physics");
-    // The prediction distance too: with rapier's 2 cm a standing BRUCE also solves its shins' speculative
-    // contacts, which never push but change the solver's order.
+    // The prediction distance too. Speculative contacts that never push leave a stance as it is (1.5 and 2 cm
+    // stand alike), but with none at all the feet meet the ground later as BRUCE is set down.
     let at = |m: &str| json(&ictrl(&["stand", "--robot", "bruce", "--seconds", "1", "--prediction-distance-m", m, "--json"]));
-    assert_ne!(at("0.015")["max_abs_joint_err_rad"], at("0.02")["max_abs_joint_err_rad"], "the distance reaches the physics");
+    assert_ne!(at("0")["max_abs_joint_err_rad"], at("0.02")["max_abs_joint_err_rad"], "the distance reaches the physics");
 }
 
 #[test]
