@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use ictrl_robots::{DataDir, Robot, robot_names};
-use ictrl_sim::physics::RobotTemplate;
+use ictrl_sim::physics::{IndexedHull, RobotTemplate};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let data = DataDir::resolve(None)?;
@@ -13,7 +13,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (mut feet, mut other, mut hulls) = (0, 0, 0);
         for b in &t.bodies {
             for (shape, _) in &b.shapes {
-                if let Some(hull) = shape.as_convex_polyhedron() {
+                let hull = shape.as_shape::<IndexedHull>().map(IndexedHull::hull).or_else(|| shape.as_convex_polyhedron());
+                if let Some(hull) = hull {
                     hulls += 1;
                     *if b.is_foot { &mut feet } else { &mut other } += hull.points().len();
                 }

@@ -1,6 +1,7 @@
 //! Physics: the robot as a rapier multibody on the ground, under PD control.
 
 pub mod convert;
+mod hull;
 mod template;
 mod terrain;
 mod world;
@@ -19,6 +20,7 @@ pub fn released_multibody() -> bool {
     !rapier3d::dynamics::sparse_multibody()
 }
 
+pub use hull::IndexedHull;
 pub use template::{BodyTemplate, JointTemplate, RobotTemplate};
 pub use terrain::Terrain;
 pub use world::{BASE_FRICTION, FootContact, GRAVITY_M_S2, IMPLICIT_PD_SHARE, PHYSICS_DT_S, RobotState, RobotWorld, TOUCH_DISTANCE_M, WorldParams};

@@ -10,6 +10,7 @@ use rapier3d::math::Vector;
 use rapier3d::prelude::{MassProperties, SharedShape};
 
 use super::convert;
+use super::hull::IndexedHull;
 use crate::error::{Result, SimError};
 
 /// One rigid body of the simulated robot: a link plus the links rigidly attached to it.
@@ -118,6 +119,13 @@ impl RobotTemplate {
                 if let Some(lighter) = lighter_hull(shape) {
                     *shape = lighter;
                 }
+            }
+        }
+        // Every hull finds its support face toward the ground from a table (the same faces as parry's pass
+        // over all of them: `hull.rs`).
+        for body in &mut bodies {
+            for (shape, _) in &mut body.shapes {
+                *shape = IndexedHull::wrap(shape);
             }
         }
         if bodies.iter().any(|b| b.mass.mass() <= 0.0) {
