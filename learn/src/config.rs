@@ -10,7 +10,7 @@
 //!   first epoch in 444 of 447 iterations of a 30-minute BRUCE run, where the learner was 11 % of an
 //!   iteration; a 1-epoch run made the same number of iterations and learned no better (README, "Training
 //!   throughput"). CleanRL's 10 × 32 suits a 64 × 64 network on a GPU-free 1-env MuJoCo batch, not 8 × 256
-//!   on a CPU.
+//!   on a CPU. A new run from a front end takes the recipe's 2 epochs ([`recipe::UPDATE_EPOCHS`]).
 //! - `learning_rate = 3e-4`, `gamma = 0.99`, `gae_lambda = 0.95`, `clip_coef = 0.2`, `vf_coef = 0.5`,
 //!   `max_grad_norm = 0.5`, `ent_coef = 0`, `norm_adv`, `clip_vloss`: CleanRL `ppo_continuous_action.py`.
 //!   (1e-4 ran all epochs with KL ≈ 0.025 and learned no faster over 60k steps.)
@@ -550,6 +550,10 @@ pub mod recipe {
     /// the same clip): at equal samples from the first iteration it was level at 6 M samples and far ahead at
     /// 11.6 M on BRUCE's library (README, "Library policies").
     pub const APS_REDRAW: bool = true;
+    /// PPO epochs over each batch (`update_epochs`; `TrainConfig::new`'s 4): the learner is most of an
+    /// iteration's time on 2 cores, and with 2 epochs BRUCE's library run made 1.9× the samples an hour and was
+    /// ahead per sample; G1's made 1.8× and was a little behind per sample (README, "Library policies").
+    pub const UPDATE_EPOCHS: usize = 2;
 }
 
 impl TrainOptions {
@@ -631,9 +635,7 @@ impl TrainOptions {
             config.ppo.num_steps = n;
             config.ppo.num_minibatches = config.ppo.num_minibatches.min(config.ppo.batch_size().max(1));
         }
-        if let Some(n) = self.update_epochs {
-            config.ppo.update_epochs = n;
-        }
+        config.ppo.update_epochs = self.update_epochs.unwrap_or(recipe::UPDATE_EPOCHS);
         if let Some(n) = self.num_minibatches {
             config.ppo.num_minibatches = n;
         }
@@ -780,6 +782,21 @@ mod tests {
 
     fn resolve(o: TrainOptions, saved: Option<&TrainConfig>) -> Result<TrainConfig> {
         o.resolve(&["cmu_07_01".to_string()], None, saved)
+    }
+
+    #[test]
+    fn a_new_run_takes_the_recipes_epochs_an_option_replaces_them_and_a_resume_keeps_its_own() {
+        let new = resolve(options(), None).expect("new run");
+        assert_eq!(new.ppo.update_epochs, recipe::UPDATE_EPOCHS);
+        assert_ne!(recipe::UPDATE_EPOCHS, TrainConfig::new("bruce").ppo.update_epochs, "the recipe differs from the base");
+        let four = resolve(TrainOptions { update_epochs: Some(4), ..options() }, None).expect("4 epochs");
+        assert_eq!(four.ppo.update_epochs, 4);
+        // A run started with 4 epochs keeps them when resumed without the option, and when resumed with another.
+        assert_eq!(resolve(options(), Some(&four)).expect("resumed").ppo.update_epochs, 4);
+        let asked = resolve(TrainOptions { update_epochs: Some(2), ..options() }, Some(&four)).expect("resumed");
+        assert_eq!(asked.ppo.update_epochs, 4);
+        let lines = TrainOptions { update_epochs: Some(2), ..options() }.kept_on_resume(&four.motions, &four);
+        assert!(lines.iter().any(|l| l.starts_with("ppo.update_epochs: the run's 4")), "{lines:?}");
     }
 
     #[test]
@@ -979,11 +996,14 @@ mod tests {
         assert_eq!((run.ppo.desired_kl, run.network.init_log_std), (Some(recipe::DESIRED_KL), recipe::INIT_LOG_STD));
         assert_eq!(contact(&run), Some(recipe::CONTACT_PENALTY));
         assert_eq!((run.aps.redraw_on_failure, run.aps.recompute_all), (recipe::APS_REDRAW, recipe::APS_REDRAW));
+        assert_eq!(run.ppo.update_epochs, recipe::UPDATE_EPOCHS);
         assert!(!paper.aps.redraw_on_failure && !paper.aps.recompute_all, "Algorithm 1");
         assert_eq!((paper.ppo.desired_kl, paper.network.init_log_std, contact(&paper)), (None, -2.0, Some(1.0)));
+        assert_eq!(paper.ppo.update_epochs, 4);
         // Everything else is TrainConfig::new's.
         let mut same = run.clone();
         same.ppo.desired_kl = paper.ppo.desired_kl;
+        same.ppo.update_epochs = paper.ppo.update_epochs;
         same.network.init_log_std = paper.network.init_log_std;
         same.env.rewards = paper.env.rewards.clone();
         same.aps = paper.aps.clone();
@@ -998,10 +1018,12 @@ mod tests {
             init_log_std: Some(-2.0),
             reward_weights: weights,
             aps_redraw: Some(false),
+            update_epochs: Some(4),
             ..options()
         };
         let literal = resolve(literal, None).expect("the paper's");
         assert_eq!((literal.ppo.desired_kl, literal.network.init_log_std, contact(&literal)), (None, -2.0, Some(1.0)));
+        assert_eq!(literal.ppo.update_epochs, 4);
         assert!(!literal.aps.redraw_on_failure);
         let resumed = resolve(options(), Some(&literal)).expect("resumed");
         assert_eq!((resumed.ppo.desired_kl, resumed.network.init_log_std, contact(&resumed)), (None, -2.0, Some(1.0)));

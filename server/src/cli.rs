@@ -278,7 +278,7 @@ pub struct TrainArgs {
     /// Steps per environment per iteration (default 64; a new run's setting, kept on --resume).
     #[arg(long)]
     pub num_steps: Option<usize>,
-    /// PPO epochs over each batch (default 4; a new run's setting, kept on --resume).
+    /// PPO epochs over each batch (default 2, the recipe's; a new run's setting, kept on --resume).
     #[arg(long)]
     pub update_epochs: Option<usize>,
     /// Minibatches per epoch (default 4; a new run's setting, kept on --resume).
@@ -493,7 +493,7 @@ pub enum BenchCommand {
         /// PPO iterations (the first two are not counted).
         #[arg(long, default_value_t = 12)]
         iterations: usize,
-        /// Epochs over each batch (default: the recipe's 4).
+        /// Epochs over each batch (default: the recipe's 2).
         #[arg(long)]
         update_epochs: Option<usize>,
         /// Minibatches per epoch (default: the recipe's 4).

@@ -144,7 +144,7 @@ pub fn env(
 }
 
 /// `ictrl bench train`: PPO iterations end to end against the environments alone. `recipe` is
-/// `[envs, update_epochs, num_minibatches]`, each defaulting to the training default.
+/// `[envs, update_epochs, num_minibatches]`, each defaulting to what a new run trains with.
 pub fn train(
     data: &DataDir,
     robot: &str,
@@ -168,7 +168,7 @@ pub fn train(
         }
     }
     config.ppo.num_envs = envs.unwrap_or(config.ppo.num_envs);
-    config.ppo.update_epochs = epochs.unwrap_or(config.ppo.update_epochs);
+    config.ppo.update_epochs = epochs.unwrap_or(ictrl_learn::config::recipe::UPDATE_EPOCHS);
     config.ppo.num_minibatches = minibatches.unwrap_or(config.ppo.num_minibatches);
     config.data_dir = Some(data.root().to_path_buf());
     config.env.solver = Some(robot.config.solver());
