@@ -441,7 +441,8 @@ fn solver_settings_are_applied_and_checked() {
 }
 
 /// Our rapier patch assembles each link's share of the multibody mass matrix over its ancestors' columns
-/// only, and skips the solve of joint-limit rows whose limit is not violated. The arithmetic of every
+/// only, skips the solve of joint-limit rows whose limit is not violated and, with one substep, builds no
+/// such row at all. The arithmetic of every
 /// computed value is rapier's own, so a simulation must be bit-identical to one with released rapier's code:
 /// random poses, velocities and PD targets on all five robots, in the air and landing on the ground, with
 /// and without contacts, with joints inside their limits and past them (both kinds of limit row occur).
@@ -482,7 +483,7 @@ fn the_patched_multibody_simulates_bit_identically_to_released_rapier() {
     };
     // Under rapier's dynamics, the code paths are released rapier's own; under `fast` they serve the rows
     // and Jacobians that remain.
-    for dynamics in [Dynamics::Rapier, Dynamics::Fast] {
+    for dynamics in [Dynamics::Rapier, Dynamics::Fast, Dynamics::ImplicitPd] {
         for t in templates() {
             for seed in 0..2 {
                 let released = run(&t, dynamics, true, seed);

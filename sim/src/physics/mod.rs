@@ -7,8 +7,8 @@ mod terrain;
 mod world;
 
 /// Chooses, for the whole process, which multibody code rapier runs: `false` (the default) our patch's fast
-/// paths (each link's `Jᵀ·M·J` over its ancestors' columns only, no solve for a joint-limit row that cannot
-/// act, forward kinematics skipped when its inputs are unchanged: `third_party/README.md`), `true` released
+/// paths (each link's `Jᵀ·M·J` over its ancestors' columns only, no row (or, with several substeps, no solve)
+/// for a joint-limit row that cannot act, forward kinematics skipped when its inputs are unchanged: `third_party/README.md`), `true` released
 /// rapier's code. Both give bit-identical physics;
 /// benchmarks compare them and tests check that they agree.
 pub fn set_released_multibody(released: bool) {
