@@ -138,6 +138,9 @@ pub struct RobotWorld {
     spring_steps_past_limit: u64,
     steps: u64,
     diverged: bool,
+    /// The joint angles and velocities `step` reads (policy order), kept to spare an allocation a step.
+    scratch_q: Vec<f64>,
+    scratch_qd: Vec<f64>,
 }
 
 /// rapier's options for each of our [`Dynamics`] (each adds one change to the one before).
@@ -309,6 +312,8 @@ impl RobotWorld {
             torque_nm: vec![0.0; dof],
             implicit_pd: solver.dynamics == Dynamics::ImplicitPd,
             near_limit: vec![false; dof],
+            scratch_q: vec![0.0; dof],
+            scratch_qd: vec![0.0; dof],
             joint_damping,
             motor_row_steps: 0,
             spring_steps_past_limit: 0,
@@ -383,12 +388,14 @@ impl RobotWorld {
     /// Advances the physics by one step of [`PHYSICS_DT_S`]. Once the state is no longer finite (or rapier
     /// fails) the world is marked diverged and further steps do nothing; see [`Self::is_finite`].
     pub fn step(&mut self) {
-        if self.diverged || !self.is_finite() {
+        let (mut q, mut qd) = (std::mem::take(&mut self.scratch_q), std::mem::take(&mut self.scratch_qd));
+        self.joint_state_into(&mut q, &mut qd);
+        if self.diverged || !self.state_is_finite(&q, &qd) {
             self.diverged = true;
+            (self.scratch_q, self.scratch_qd) = (q, qd);
             return;
         }
         // The PD torque the motors apply this step (rapier does not report multibody motor impulses).
-        let (q, qd) = (self.q(), self.qd());
         for j in 0..q.len() {
             let tau = self.kp[j] * (self.q_target_rad[j] - q[j]) - self.kd[j] * qd[j];
             self.torque_nm[j] = tau.clamp(-self.effort[j], self.effort[j]);
@@ -407,13 +414,26 @@ impl RobotWorld {
         }
         if self.implicit_pd {
             // An implicit spring and damper act with the state at the end of the step.
-            let (q, qd) = (self.q(), self.qd());
+            self.joint_state_into(&mut q, &mut qd);
             for j in (0..q.len()).filter(|&j| !self.near_limit[j]) {
                 self.torque_nm[j] = self.kp[j] * (self.q_target_rad[j] - q[j]) - self.kd[j] * qd[j];
                 self.spring_steps_past_limit += u64::from(self.torque_nm[j].abs() > self.effort[j]);
             }
         }
+        (self.scratch_q, self.scratch_qd) = (q, qd);
         self.steps += 1;
+    }
+
+    /// Joint angles and velocities (policy order, as [`Self::q`] and [`Self::qd`]) into `q` and `qd` (one
+    /// entry per actuated joint), in one pass over the links.
+    fn joint_state_into(&self, q: &mut [f64], qd: &mut [f64]) {
+        let mb = self.mb();
+        for ((&bi, q), qd) in self.template.dof_body.iter().zip(q.iter_mut()).zip(qd.iter_mut()) {
+            let link = mb.and_then(|mb| mb.link(self.link_ids[bi]).map(|l| (mb, l)));
+            (*q, *qd) = link.map_or((f64::NAN, f64::NAN), |(mb, l)| {
+                (l.joint().coords()[3] as f64, mb.joint_velocity(l)[0] as f64)
+            });
+        }
     }
 
     /// The PD law of [`Dynamics::ImplicitPd`] for the coming step. The same implicit PD law (the torque
@@ -615,15 +635,17 @@ impl RobotWorld {
 
     /// True when every coordinate of the state is finite and within sane bounds.
     pub fn is_finite(&self) -> bool {
-        if self.diverged {
-            return false;
-        }
+        !self.diverged && self.state_is_finite(&self.q(), &self.qd())
+    }
+
+    /// [`Self::is_finite`] without the divergence flag, given the joint angles and velocities.
+    fn state_is_finite(&self, q: &[f64], qd: &[f64]) -> bool {
         let p = self.root_pose();
         let (v, w) = self.root_velocity_world();
         p.translation.vector.iter().all(|x| x.is_finite() && x.abs() < 1e4)
             && p.rotation.coords.iter().all(|x| x.is_finite())
             && v.iter().chain(w.iter()).all(|x| x.is_finite() && x.abs() < 1e3)
-            && self.q().iter().chain(self.qd().iter()).all(|x| x.is_finite() && x.abs() < 1e4)
+            && q.iter().chain(qd).all(|x| x.is_finite() && x.abs() < 1e4)
     }
 }
 
