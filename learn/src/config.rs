@@ -25,7 +25,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use burn::prelude::*;
-use ictrl_sim::env::{ActionMode, Delta, EnvConfig, Randomization, RewardConfig, TerrainKind};
+use ictrl_sim::env::{ActionMode, Delta, EnvConfig, Randomization, RewardConfig, TerrainKind, Termination};
 use serde::{Deserialize, Serialize};
 
 use crate::amp::AmpConfig;
@@ -454,9 +454,11 @@ pub struct TrainOptions {
     /// Gaussian noise on `q_ref` (default 0).
     #[serde(default)]
     pub ref_noise_deg: Option<f64>,
-    /// End training episodes when the root strays beyond the success radius (default off).
+    /// End training episodes when the root strays beyond the success radius (default off). Not given, a
+    /// resumed run keeps its own; given, it switches a resumed run's rule from there on (a fine-tuning stage
+    /// that asks a policy which already lives to stay on the reference's path).
     #[serde(default)]
-    pub end_on_root_deviation: bool,
+    pub end_on_root_deviation: Option<bool>,
     /// After a failed episode the environment draws its next motion by the scheduler's priorities, every
     /// priority recomputed at each completion, instead of retrying the same clip (default false, the paper's
     /// Algorithm 1; see [`ApsConfig::redraw_on_failure`]). Not given, a resumed run keeps its own.
@@ -581,7 +583,7 @@ impl TrainOptions {
             rsi: None,
             desired_kl: None,
             ref_noise_deg: None,
-            end_on_root_deviation: false,
+            end_on_root_deviation: None,
             aps_redraw: None,
             privileged_critic: true,
             reward_weights: BTreeMap::new(),
@@ -649,7 +651,10 @@ impl TrainOptions {
             config.network.hidden_size = n;
         }
         config.network.init_log_std = self.init_log_std.unwrap_or(recipe::INIT_LOG_STD);
-        config.env.termination.end_on_root_deviation = self.end_on_root_deviation;
+        config.env.termination.end_on_root_deviation = self
+            .end_on_root_deviation
+            .or(saved.map(|c| c.env.termination.end_on_root_deviation))
+            .unwrap_or(false);
         let default_rsi = match self.method {
             Method::Ictrl => 0.0,
             Method::Deepmimic => {
@@ -752,7 +757,7 @@ fn json_differences(path: &str, run: &serde_json::Value, call: &serde_json::Valu
 impl TrainConfig {
     /// This saved run continued with what `call` may change (the resume rule of [`TrainOptions::resolve`]):
     /// budget, checkpointing, data directory, random-start fraction, the scheduler's redraw rule, adaptive
-    /// learning rate and reference noise from `call`, everything else from `self`.
+    /// learning rate, reference noise and ending on root deviation from `call`, everything else from `self`.
     pub fn resumed_with(&self, call: &TrainConfig) -> TrainConfig {
         TrainConfig {
             aps: ApsConfig {
@@ -761,7 +766,14 @@ impl TrainConfig {
                 recompute_all: call.aps.recompute_all,
                 ..self.aps.clone()
             },
-            env: EnvConfig { ref_noise_max_deg: call.env.ref_noise_max_deg, ..self.env.clone() },
+            env: EnvConfig {
+                ref_noise_max_deg: call.env.ref_noise_max_deg,
+                termination: Termination {
+                    end_on_root_deviation: call.env.termination.end_on_root_deviation,
+                    ..self.env.termination
+                },
+                ..self.env.clone()
+            },
             ppo: PpoConfig { desired_kl: call.ppo.desired_kl, ..self.ppo.clone() },
             budget: call.budget.clone(),
             checkpoint_every: call.checkpoint_every,
@@ -838,6 +850,32 @@ mod tests {
             let err = resolve(TrainOptions { ref_noise_deg: Some(bad), ..options() }, None).expect_err("bad noise");
             assert!(err.to_string().contains("noise"), "{err}");
         }
+    }
+
+    /// Ending on root deviation is off for a new run unless asked; a resume keeps the run's rule unless the
+    /// call gives one, which then replaces it (a fine-tuning stage), with the termination's other fields kept.
+    #[test]
+    fn ending_on_root_deviation_is_kept_on_resume_unless_given() {
+        let plain = resolve(options(), None).expect("plain");
+        assert!(!plain.env.termination.end_on_root_deviation);
+        let mut saved = plain.clone();
+        saved.env.termination.min_torso_height_frac = 0.5;
+        let kept = resolve(options(), Some(&saved)).expect("kept");
+        assert!(!kept.env.termination.end_on_root_deviation);
+        let on = resolve(TrainOptions { end_on_root_deviation: Some(true), ..options() }, Some(&saved)).expect("on");
+        assert!(on.env.termination.end_on_root_deviation);
+        assert_eq!(on.env.termination.min_torso_height_frac, 0.5, "the run's other termination settings are kept");
+        assert!(resolve(options(), Some(&on)).expect("kept on").env.termination.end_on_root_deviation);
+        let off = resolve(TrainOptions { end_on_root_deviation: Some(false), ..options() }, Some(&on)).expect("off");
+        assert!(!off.env.termination.end_on_root_deviation);
+        let call = TrainOptions { end_on_root_deviation: Some(true), ..options() };
+        let motions = ["cmu_07_01".to_string()];
+        assert!(
+            !call.kept_on_resume(&motions, &on).iter().any(|l| l.contains("end_on_root_deviation")),
+            "a rule the call gives is not reported as kept"
+        );
+        let lines = options().kept_on_resume(&motions, &on);
+        assert!(lines.iter().any(|l| l.contains("end_on_root_deviation")), "{lines:?}");
     }
 
     /// Every setting the resume rule overrides is named with both values; what the call may change is not.

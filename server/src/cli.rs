@@ -257,9 +257,11 @@ pub struct TrainArgs {
     #[arg(long, value_name = "X")]
     pub ref_noise_deg: Option<f64>,
     /// End training episodes when the root strays more than the success radius (0.5 m × robot scale) from
-    /// the reference, so that reaching a clip's end means tracking it (a new run's setting, kept on --resume).
-    #[arg(long)]
-    pub end_on_root_deviation: bool,
+    /// the reference, so that reaching a clip's end means tracking it. Alone or `true`: on; `false`: off
+    /// (default for a new run). On --resume the run's own unless given; given, it changes the rule from the
+    /// resumed iteration on (a fine-tuning stage for a policy that lives but drifts).
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
+    pub end_on_root_deviation: Option<bool>,
     /// true: after a failed episode the environment draws its next motion by the scheduler's priorities
     /// (each recomputed as 1 − N/max N at every completion) instead of retrying the same clip, the paper's
     /// rule, under which the environments gather on the motions not yet completed. Default true for a
@@ -563,4 +565,30 @@ pub struct ViewersArgs {
     pub churn: bool,
     #[arg(long)]
     pub json: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn end_on_root_deviation(extra: &[&str]) -> Result<Option<bool>, clap::Error> {
+        let args = ["ictrl", "train", "--robot", "bruce", "--out", "run", "--steps", "64"].iter().chain(extra);
+        match Cli::try_parse_from(args)?.command {
+            Some(Command::Train(t)) => Ok(t.end_on_root_deviation),
+            other => panic!("not a train command: {other:?}"),
+        }
+    }
+
+    /// The flag alone turns the rule on, `true`/`false` say it outright, and leaving it out lets a resumed
+    /// run keep its own (a new one: off).
+    #[test]
+    fn end_on_root_deviation_reads_alone_with_a_value_or_not_at_all() {
+        assert_eq!(end_on_root_deviation(&[]).unwrap(), None);
+        assert_eq!(end_on_root_deviation(&["--end-on-root-deviation"]).unwrap(), Some(true));
+        assert_eq!(end_on_root_deviation(&["--end-on-root-deviation", "--envs", "8"]).unwrap(), Some(true));
+        assert_eq!(end_on_root_deviation(&["--end-on-root-deviation", "false"]).unwrap(), Some(false));
+        assert_eq!(end_on_root_deviation(&["--end-on-root-deviation=true"]).unwrap(), Some(true));
+        let err = end_on_root_deviation(&["--end-on-root-deviation", "maybe"]).unwrap_err();
+        assert!(err.to_string().contains("maybe"), "{err}");
+    }
 }
