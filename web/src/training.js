@@ -156,8 +156,8 @@ export class Training extends EventTarget {
         terrain: $('#job-terrain').value,
         ref_noise_deg: Math.min(90, Math.max(0, Number($('#job-ref-noise').value) || 0)),
         rsi: Math.min(1, Math.max(0, Number($('#job-rsi').value) || 0)),
+        // Sent either way: the form says which rules the run (new or resumed) plays by.
         end_on_root_deviation: $('#job-root-dev').checked,
-        // Sent either way: the form says which rule the run (new or resumed) plays by.
         aps_redraw: $('#job-aps-redraw').checked,
         seed: Math.max(0, Math.floor(Number($('#job-seed').value) || 0)),
       };
