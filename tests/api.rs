@@ -114,6 +114,9 @@ fn rollout_streams_frames_takes_live_delta_and_records() {
     for key in ["reward_terms", "errors", "q_des_minus_q_ref"] {
         assert!(!first[key].is_null(), "frame has {key}");
     }
+    for key in ["style_dist_m", "root_pos_dist_m", "root_rot_dist_deg", "root_ahead_m", "root_left_m"] {
+        assert!(first["errors"][key].is_f64(), "frame errors have {key}: {first}");
+    }
     // A bad control message gets an error reply; the stream goes on.
     ws.send(Message::Text("{\"type\": \"fly\"}".into())).expect("send");
     // Tighten δ live: later residuals respect the new bound.
@@ -140,7 +143,7 @@ fn rollout_streams_frames_takes_live_delta_and_records() {
     };
     assert!(saw_error, "bad control message was answered with an error");
     assert!(checked > 0, "saw frames after the δ change");
-    for key in ["fell", "success", "style_dist_m", "root_pos_dist_m", "root_rot_dist_deg"] {
+    for key in ["fell", "success", "style_dist_m", "root_pos_dist_m", "root_rot_dist_deg", "root_ahead_m", "root_left_m"] {
         assert!(!end["metrics"][key].is_null(), "end metrics have {key}: {end}");
     }
     // The recording is a rerun file with both robots' entities.

@@ -144,6 +144,8 @@ impl Recorder {
             ("style_dist_m", errors.style_dist_m),
             ("root_pos_dist_m", errors.root_pos_dist_m),
             ("root_rot_dist_deg", errors.root_rot_dist_deg),
+            ("root_ahead_m", errors.root_ahead_m),
+            ("root_left_m", errors.root_left_m),
         ] {
             rec.log(format!("scalars/errors/{name}"), &rerun::Scalars::single(v))?;
         }

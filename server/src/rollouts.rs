@@ -182,7 +182,8 @@ pub enum StreamMessage<'a> {
         /// `ictrl_sim::env::RewardTerms`: each term's value.
         #[schema(value_type = Object)]
         reward_terms: &'a RewardTerms,
-        /// `ictrl_sim::env::StepErrors`: `style_dist_m`, `root_pos_dist_m`, `root_rot_dist_deg`.
+        /// `ictrl_sim::env::StepErrors`: `style_dist_m`, `root_pos_dist_m`, `root_rot_dist_deg`, and the root's
+        /// offset from the reference root along its heading, `root_ahead_m` and `root_left_m`.
         #[schema(value_type = Object)]
         errors: &'a StepErrors,
         /// The server's clock when it sent the frame, ms since 1970.

@@ -249,7 +249,7 @@ pub struct RolloutView {
 #[derive(Debug, Serialize, ToSchema)]
 pub struct EvalSummary {
     /// `ictrl_sim::env::MetricsSummary`: `living_rate`, `success_rate`, `style_dist_m`, `root_pos_dist_m`,
-    /// `root_rot_dist_deg`, `reward_mean`, `rollouts`.
+    /// `root_rot_dist_deg`, `root_ahead_m`, `root_left_m`, `reward_mean`, `rollouts`.
     #[serde(flatten)]
     #[schema(value_type = Object)]
     pub mean: MetricsSummary,

@@ -159,6 +159,46 @@ fn zero_residual_standing_runs_to_the_end_with_all_metrics() {
 }
 
 #[test]
+fn root_offset_is_reported_along_and_across_the_reference_heading() {
+    // A standing reference turned to face world +y, whose root stands 0.2 m behind and 0.1 m to the right
+    // of where the robot starts (from the second frame on): a robot that stands still is 0.2 m ahead of its
+    // reference and 0.1 m to its left.
+    let t = template("jvrc1");
+    let mut track = Track::standing(&t.robot, 120, 1.0 / 60.0).expect("track");
+    let yaw = nalgebra::Isometry3::rotation(nalgebra::Vector3::z() * std::f64::consts::FRAC_PI_2);
+    let turn = |p: &mut [f64; 3]| {
+        let v = yaw * nalgebra::Point3::from(*p);
+        *p = [v.x, v.y, v.z];
+    };
+    for (i, f) in track.frames.iter_mut().enumerate() {
+        let shift = if i == 0 { nalgebra::Vector3::zeros() } else { nalgebra::Vector3::new(0.1, -0.2, 0.0) };
+        let moved = nalgebra::Translation3::from(shift) * yaw;
+        f.root_pose_world = moved * f.root_pose_world;
+        f.torso_pose_world = moved * f.torso_pose_world;
+        f.feet_world.iter_mut().for_each(&turn);
+        f.end_effectors_world.iter_mut().for_each(&turn);
+        turn(&mut f.com_world);
+    }
+    let mut env = ImitationEnv::new(t.clone(), EnvConfig::evaluation()).expect("env");
+    env.reset(Arc::new(track), 0, 0).expect("reset");
+    let zero = vec![0.0f32; t.robot.dof()];
+    let mut steps = Vec::new();
+    while !env.is_done() {
+        steps.push(env.step(&zero).expect("step").info.errors);
+    }
+    for e in &steps {
+        assert!((e.root_ahead_m - 0.2).abs() < 0.02 && (e.root_left_m - 0.1).abs() < 0.02, "{e:?}");
+        let horizontal = e.root_ahead_m.hypot(e.root_left_m);
+        assert!(horizontal <= e.root_pos_dist_m + 1e-12, "{e:?}");
+    }
+    let r = env.report();
+    assert!(!r.fell && r.success, "0.22 m is inside JVRC-1's success radius: {r:?}");
+    let mean = |f: fn(&ictrl_sim::env::StepErrors) -> f64| steps.iter().map(f).sum::<f64>() / steps.len() as f64;
+    assert!((r.root_ahead_m - mean(|e| e.root_ahead_m)).abs() < 1e-12, "{r:?}");
+    assert!((r.root_left_m - mean(|e| e.root_left_m)).abs() < 1e-12, "{r:?}");
+}
+
+#[test]
 fn exploding_physics_ends_the_episode_as_diverged() {
     let t = template("bruce");
     let mut env = ImitationEnv::new(t.clone(), EnvConfig::evaluation()).expect("env");

@@ -393,6 +393,7 @@ export class Player extends EventTarget {
     $('#err-style').textContent = fmt(e.style_dist_m, 3, ' m');
     $('#err-rootpos').textContent = fmt(e.root_pos_dist_m, 3, ' m');
     $('#err-rootrot').textContent = fmt(e.root_rot_dist_deg, 1, '°');
+    $('#err-rootahead').textContent = `${fmt(e.root_ahead_m, 2, '')} / ${fmt(e.root_left_m, 2, ' m')}`;
     $('#err-reward').textContent = fmt(msg.reward, 3);
     this.#showStreamDelta(msg);
     this.#drawResidual(msg);

@@ -90,7 +90,8 @@ pub fn record(data: &DataDir, args: &RolloutArgs, path: &Path) -> Result<()> {
     let entities = crate::recording::entity_paths(path)?;
     let out = json!({"robot": r.robot, "motion": r.motion, "policy": policy, "frames": r.frames, "fell": r.fell,
         "success": r.success, "style_dist_m": r.style_dist_m, "root_pos_dist_m": r.root_pos_dist_m,
-        "root_rot_dist_deg": r.root_rot_dist_deg, "end": r.end, "rrd": path, "entities": entities.len()});
+        "root_rot_dist_deg": r.root_rot_dist_deg, "root_ahead_m": r.root_ahead_m, "root_left_m": r.root_left_m,
+        "end": r.end, "rrd": path, "entities": entities.len()});
     if args.json {
         return super::print_json(&out);
     }
@@ -110,7 +111,8 @@ pub fn run(data: &DataDir, args: &RolloutArgs) -> Result<()> {
     let out = json!({
         "robot": r.robot, "motion": r.motion, "policy": policy, "frames": r.frames, "fell": r.fell,
         "success": r.success, "style_dist_m": r.style_dist_m, "root_pos_dist_m": r.root_pos_dist_m,
-        "root_rot_dist_deg": r.root_rot_dist_deg, "reward_mean": r.reward_mean, "reward_terms": r.reward_terms,
+        "root_rot_dist_deg": r.root_rot_dist_deg, "root_ahead_m": r.root_ahead_m, "root_left_m": r.root_left_m,
+        "reward_mean": r.reward_mean, "reward_terms": r.reward_terms,
         "end": r.end,
     });
     if args.json {

@@ -155,11 +155,12 @@ pub fn eval(data: &DataDir, args: &EvalArgs) -> Result<()> {
     }
     let line = |label: &str, m: &ictrl_sim::env::MetricsSummary| {
         println!(
-            "{label}: living {:>5.1} %  success {:>5.1} %  style {:.3} m  root {:.3} m  root rot {:>4.1}°  {:>6.1} steps  ({} rollouts)",
+            "{label}: living {:>5.1} %  success {:>5.1} %  style {:.3} m  root {:.3} m (ahead {:+.3})  root rot {:>4.1}°  {:>6.1} steps  ({} rollouts)",
             100.0 * m.living_rate,
             100.0 * m.success_rate,
             m.style_dist_m,
             m.root_pos_dist_m,
+            m.root_ahead_m,
             m.root_rot_dist_deg,
             m.frames_mean,
             m.rollouts

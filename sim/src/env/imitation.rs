@@ -468,10 +468,13 @@ impl ImitationEnv {
         let style = keypoints.iter().zip(&goal.keypoints_root).map(|(a, b)| (a - b).norm()).sum::<f64>()
             / keypoints.len().max(1) as f64;
         let root_dev = (root.translation.vector - goal.root_pose_world.translation.vector).norm();
+        let [root_ahead_m, root_left_m] = offset_along_heading(&root, &goal.root_pose_world);
         let errors = StepErrors {
             style_dist_m: style,
             root_pos_dist_m: root_dev,
             root_rot_dist_deg: root.rotation.angle_to(&goal.root_pose_world.rotation).to_degrees(),
+            root_ahead_m,
+            root_left_m,
         };
         let reward = terms.total();
         self.metrics.add(&errors, reward, &terms, fell);
@@ -631,6 +634,13 @@ impl EnvConfig {
 pub(super) fn heading(rotation: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     let x = rotation * Vector3::x();
     UnitQuaternion::from_axis_angle(&Vector3::z_axis(), x.y.atan2(x.x))
+}
+
+/// Where `root` stands relative to `reference` in the reference's heading frame: `[ahead, left]` in metres
+/// (the horizontal offset along and across the direction the reference root faces).
+pub(super) fn offset_along_heading(root: &nalgebra::Isometry3<f64>, reference: &nalgebra::Isometry3<f64>) -> [f64; 2] {
+    let offset = heading(&reference.rotation).inverse() * (root.translation.vector - reference.translation.vector);
+    [offset.x, offset.y]
 }
 
 /// The `v2` goal errors: goal root position minus root position in the root's heading frame (3), the goal
