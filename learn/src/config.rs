@@ -459,6 +459,11 @@ pub struct TrainOptions {
     /// that asks a policy which already lives to stay on the reference's path).
     #[serde(default)]
     pub end_on_root_deviation: Option<bool>,
+    /// Under `end_on_root_deviation`, how far the root may stray before an episode ends, in success radii
+    /// (default 1; larger: a looser rule, for a policy that drifts far). Not given, a resumed run keeps its
+    /// own; given, it changes from the resumed iteration on.
+    #[serde(default)]
+    pub root_deviation_factor: Option<f64>,
     /// After a failed episode the environment draws its next motion by the scheduler's priorities, every
     /// priority recomputed at each completion, instead of retrying the same clip (default false, the paper's
     /// Algorithm 1; see [`ApsConfig::redraw_on_failure`]). Not given, a resumed run keeps its own.
@@ -584,6 +589,7 @@ impl TrainOptions {
             desired_kl: None,
             ref_noise_deg: None,
             end_on_root_deviation: None,
+            root_deviation_factor: None,
             aps_redraw: None,
             privileged_critic: true,
             reward_weights: BTreeMap::new(),
@@ -655,6 +661,10 @@ impl TrainOptions {
             .end_on_root_deviation
             .or(saved.map(|c| c.env.termination.end_on_root_deviation))
             .unwrap_or(false);
+        config.env.termination.root_deviation_factor = self
+            .root_deviation_factor
+            .or(saved.map(|c| c.env.termination.root_deviation_factor))
+            .unwrap_or(1.0);
         let default_rsi = match self.method {
             Method::Ictrl => 0.0,
             Method::Deepmimic => {
@@ -757,7 +767,8 @@ fn json_differences(path: &str, run: &serde_json::Value, call: &serde_json::Valu
 impl TrainConfig {
     /// This saved run continued with what `call` may change (the resume rule of [`TrainOptions::resolve`]):
     /// budget, checkpointing, data directory, random-start fraction, the scheduler's redraw rule, adaptive
-    /// learning rate, reference noise and ending on root deviation from `call`, everything else from `self`.
+    /// learning rate, reference noise and ending on root deviation (the rule and its distance) from `call`,
+    /// everything else from `self`.
     pub fn resumed_with(&self, call: &TrainConfig) -> TrainConfig {
         TrainConfig {
             aps: ApsConfig {
@@ -770,6 +781,7 @@ impl TrainConfig {
                 ref_noise_max_deg: call.env.ref_noise_max_deg,
                 termination: Termination {
                     end_on_root_deviation: call.env.termination.end_on_root_deviation,
+                    root_deviation_factor: call.env.termination.root_deviation_factor,
                     ..self.env.termination
                 },
                 ..self.env.clone()
@@ -849,6 +861,33 @@ mod tests {
         for bad in [f64::NAN, -1.0, 91.0] {
             let err = resolve(TrainOptions { ref_noise_deg: Some(bad), ..options() }, None).expect_err("bad noise");
             assert!(err.to_string().contains("noise"), "{err}");
+        }
+    }
+
+    /// The distance of the root-deviation rule is one success radius unless given, kept on resume unless
+    /// given, read as 1 from a configuration saved before it existed, and refused when not a positive number
+    /// of at most 20.
+    #[test]
+    fn the_root_deviation_distance_is_a_checked_option_kept_on_resume() {
+        let plain = resolve(options(), None).expect("plain");
+        assert_eq!(plain.env.termination.root_deviation_factor, 1.0);
+        let loose = resolve(
+            TrainOptions { end_on_root_deviation: Some(true), root_deviation_factor: Some(2.0), ..options() },
+            None,
+        )
+        .expect("loose");
+        assert_eq!(loose.env.termination.root_deviation_factor, 2.0);
+        assert_eq!(resolve(options(), Some(&loose)).expect("kept").env.termination.root_deviation_factor, 2.0);
+        let tight = resolve(TrainOptions { root_deviation_factor: Some(1.5), ..options() }, Some(&loose)).expect("tight");
+        assert_eq!(tight.env.termination.root_deviation_factor, 1.5);
+        assert!(tight.env.termination.end_on_root_deviation, "the rule itself is kept");
+        let mut old = serde_json::to_value(&loose).expect("json");
+        old["env"]["termination"].as_object_mut().expect("termination").remove("root_deviation_factor");
+        let old: TrainConfig = serde_json::from_value(old).expect("an older config");
+        assert_eq!(old.env.termination.root_deviation_factor, 1.0);
+        for bad in [f64::NAN, 0.0, -1.0, 20.5, f64::INFINITY] {
+            let err = resolve(TrainOptions { root_deviation_factor: Some(bad), ..options() }, None).expect_err("bad");
+            assert!(err.to_string().contains("root_deviation_factor"), "{bad}: {err}");
         }
     }
 

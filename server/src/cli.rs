@@ -262,6 +262,11 @@ pub struct TrainArgs {
     /// resumed iteration on (a fine-tuning stage for a policy that lives but drifts).
     #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true")]
     pub end_on_root_deviation: Option<bool>,
+    /// With --end-on-root-deviation: the distance that ends an episode, in success radii (default 1; e.g. 2
+    /// ends only episodes that stray twice as far, a looser rule for a policy that drifts far). On --resume
+    /// the run's own unless given.
+    #[arg(long, value_name = "F")]
+    pub root_deviation_factor: Option<f64>,
     /// true: after a failed episode the environment draws its next motion by the scheduler's priorities
     /// (each recomputed as 1 − N/max N at every completion) instead of retrying the same clip, the paper's
     /// rule, under which the environments gather on the motions not yet completed. Default true for a
@@ -346,6 +351,7 @@ impl TryFrom<&TrainArgs> for ictrl_learn::TrainOptions {
             desired_kl: a.desired_kl,
             ref_noise_deg: a.ref_noise_deg,
             end_on_root_deviation: a.end_on_root_deviation,
+            root_deviation_factor: a.root_deviation_factor,
             aps_redraw: a.aps_redraw,
             reward_weights: a.reward_weights.iter().cloned().collect(),
         })

@@ -179,8 +179,9 @@ fn root_offset_is_reported_along_and_across_the_reference_heading() {
         f.end_effectors_world.iter_mut().for_each(&turn);
         turn(&mut f.com_world);
     }
+    let track = Arc::new(track);
     let mut env = ImitationEnv::new(t.clone(), EnvConfig::evaluation()).expect("env");
-    env.reset(Arc::new(track), 0, 0).expect("reset");
+    env.reset(track.clone(), 0, 0).expect("reset");
     let zero = vec![0.0f32; t.robot.dof()];
     let mut steps = Vec::new();
     while !env.is_done() {
@@ -196,6 +197,23 @@ fn root_offset_is_reported_along_and_across_the_reference_heading() {
     let mean = |f: fn(&ictrl_sim::env::StepErrors) -> f64| steps.iter().map(f).sum::<f64>() / steps.len() as f64;
     assert!((r.root_ahead_m - mean(|e| e.root_ahead_m)).abs() < 1e-12, "{r:?}");
     assert!((r.root_left_m - mean(|e| e.root_left_m)).abs() < 1e-12, "{r:?}");
+
+    // Ending on root deviation: 0.22 m is within one success radius (0.4 m for JVRC-1), not within 0.4 of one (0.16 m).
+    for (factor, end) in [(1.0, DoneReason::MotionEnd), (0.4, DoneReason::RootDeviation)] {
+        let mut config = EnvConfig::evaluation();
+        config.termination.end_on_root_deviation = true;
+        config.termination.root_deviation_factor = factor;
+        let mut env = ImitationEnv::new(t.clone(), config).expect("env");
+        env.reset(track.clone(), 0, 0).expect("reset");
+        let mut last = None;
+        while !env.is_done() {
+            last = env.step(&zero).expect("step").done;
+        }
+        assert_eq!(last, Some(end), "factor {factor}");
+    }
+    let mut config = EnvConfig::evaluation();
+    config.termination.root_deviation_factor = 0.0;
+    assert!(ImitationEnv::new(t.clone(), config).is_err(), "a factor of 0 is refused");
 }
 
 #[test]

@@ -158,6 +158,7 @@ export class Training extends EventTarget {
         rsi: Math.min(1, Math.max(0, Number($('#job-rsi').value) || 0)),
         // Sent either way: the form says which rules the run (new or resumed) plays by.
         end_on_root_deviation: $('#job-root-dev').checked,
+        root_deviation_factor: Math.min(20, Math.max(0.1, Number($('#job-root-dev-factor').value) || 1)),
         aps_redraw: $('#job-aps-redraw').checked,
         seed: Math.max(0, Math.floor(Number($('#job-seed').value) || 0)),
       };

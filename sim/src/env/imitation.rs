@@ -48,13 +48,26 @@ pub enum TerrainKind {
 pub struct Termination {
     /// Default 0.6.
     pub min_torso_height_frac: f64,
-    /// End a training episode when the root is more than `0.5 m × scale` from the reference. Default false.
+    /// End a training episode when the root is more than `root_deviation_factor × 0.5 m × scale` from the
+    /// reference. Default false.
     pub end_on_root_deviation: bool,
+    /// The distance that ends an episode under `end_on_root_deviation`, as a multiple of the success radius
+    /// (default 1: an episode ends as soon as it can no longer succeed; larger, only a wild drift ends one).
+    /// Configurations saved before the field existed read as 1, the rule they were trained with.
+    #[serde(default = "one")]
+    pub root_deviation_factor: f64,
 }
+
+fn one() -> f64 {
+    1.0
+}
+
+/// The largest `root_deviation_factor` accepted (20 success radii: 10 m for a full-size robot).
+const MAX_ROOT_DEVIATION_FACTOR: f64 = 20.0;
 
 impl Default for Termination {
     fn default() -> Self {
-        Self { min_torso_height_frac: 0.6, end_on_root_deviation: false }
+        Self { min_torso_height_frac: 0.6, end_on_root_deviation: false, root_deviation_factor: 1.0 }
     }
 }
 
@@ -150,6 +163,12 @@ impl EnvConfig {
             if !(v.is_finite() && (0.0..=90.0).contains(&v)) {
                 return Err(SimError::Invalid(format!("{what} must be between 0 and 90 degrees, got {v}")));
             }
+        }
+        let factor = self.termination.root_deviation_factor;
+        if !(factor.is_finite() && factor > 0.0 && factor <= MAX_ROOT_DEVIATION_FACTOR) {
+            return Err(SimError::Invalid(format!(
+                "root_deviation_factor must be a positive number of at most {MAX_ROOT_DEVIATION_FACTOR} (success radii), got {factor}"
+            )));
         }
         Ok(())
     }
@@ -482,7 +501,9 @@ impl ImitationEnv {
 
         let done = if fell {
             Some(DoneReason::Fell)
-        } else if self.config.termination.end_on_root_deviation && root_dev > self.success_threshold_m {
+        } else if self.config.termination.end_on_root_deviation
+            && root_dev > self.config.termination.root_deviation_factor * self.success_threshold_m
+        {
             Some(DoneReason::RootDeviation)
         } else if next + 1 >= track.len() {
             Some(DoneReason::MotionEnd)
