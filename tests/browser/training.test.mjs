@@ -51,6 +51,8 @@ describe('training dashboard', () => {
     // failed episodes redraw their motion (the scheduler's option, on by default; set on every start since the
     // form keeps it between jobs)
     await page.check('#job-aps-redraw');
+    // the root-deviation rule's distance, sent whether or not the rule is on (the job's spec records it)
+    await page.fill('#job-root-dev-factor', '2');
     const before = await page.textContent('#job-form-status');
     await page.click('#job-start');
     await page.waitForFunction((b) => {
@@ -63,6 +65,9 @@ describe('training dashboard', () => {
     started.push(m[1]);
     await page.waitForSelector(`#job-table tr[data-job="${m[1]}"]`);
     assert.equal(await page.textContent('#job-title'), `Job ${m[1]}`);
+    const { spec } = await getJson(`/api/jobs/${m[1]}`);
+    assert.equal(spec.ref_noise_deg, 4, JSON.stringify(spec));
+    assert.equal(spec.root_deviation_factor, 2, JSON.stringify(spec));
     return m[1];
   }
 
