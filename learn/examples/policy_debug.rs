@@ -22,7 +22,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     reference.motion_id = motion.clone();
     let track = Arc::new(Track::from_reference(&robot, &reference)?);
     let mut policy = CheckpointPolicy::load(&dir)?;
-    let mut env = ImitationEnv::new(Arc::new(RobotTemplate::new(robot.clone())?), EnvConfig::evaluation())?;
+    // As `ictrl eval` plays it: its own δ, observation, action and the physics it was trained in.
+    let config = EnvConfig { delta: policy.config().delta, ..EnvConfig::evaluation() }.for_policy(&policy);
+    let mut env = ImitationEnv::new(Arc::new(RobotTemplate::new(robot.clone())?), config)?;
     let mut obs = env.reset(track.clone(), 0, 0)?.actor_obs;
     while !env.is_done() {
         let u = policy.act(&obs);
