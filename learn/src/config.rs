@@ -473,8 +473,10 @@ pub struct TrainOptions {
     #[serde(default = "yes")]
     pub privileged_critic: bool,
     /// Reward weights replacing the method's defaults, by the term's config key (`contact_penalty`,
-    /// `joint`, ...): an exponential term's ω (its λ kept) or a penalty's λ (a new run's setting, kept on
-    /// resume). An I-CTRL run's contact penalty is the recipe's 0 unless given here (the paper's is 1).
+    /// `joint`, ...): an exponential term's ω (its λ kept) or a penalty's λ. A resumed run keeps its own
+    /// weights but those given here, which replace the run's from the resumed iteration on (a fine-tuning
+    /// stage, e.g. `root_follow` to reward keeping up with the reference's root). An I-CTRL run's contact
+    /// penalty is the recipe's 0 unless given here (the paper's is 1).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub reward_weights: BTreeMap<String, f64>,
 }
@@ -601,7 +603,8 @@ impl TrainOptions {
     /// The resume rule lives here and only here. `saved` is the configuration of the run being resumed: it
     /// keeps its robot, motions, method, networks, PPO recipe, observation, rewards and randomization (its
     /// policy depends on them); a call may change its budget, checkpointing, random-start fraction, adaptive
-    /// learning rate and reference noise, and the last three keep the saved values when not given.
+    /// learning rate, reference noise, root-deviation rule and the reward weights it names, and keeps the
+    /// saved values of those it does not give.
     pub fn resolve(&self, motions: &[String], data_dir: Option<PathBuf>, saved: Option<&TrainConfig>) -> Result<TrainConfig> {
         let bound = |name: &str, v: Option<usize>, max: usize| match v {
             Some(n) if n == 0 || n > max => Err(LearnError::Invalid(format!("{name} must be between 1 and {max}, got {n}"))),
@@ -708,7 +711,15 @@ impl TrainOptions {
         }
         config.data_dir = data_dir;
         let config = match saved {
-            Some(saved) => saved.resumed_with(&config),
+            Some(saved) => {
+                // The call's reward weights replace the run's own from the resumed iteration on (a
+                // fine-tuning stage with a changed reward); the run's other weights are kept.
+                config.env.rewards = saved.env.rewards;
+                for (key, &w) in &self.reward_weights {
+                    config.env.rewards.set_weight(key, w).map_err(LearnError::Invalid)?;
+                }
+                saved.resumed_with(&config)
+            }
             None => config,
         };
         config.validate()?;
@@ -767,8 +778,9 @@ fn json_differences(path: &str, run: &serde_json::Value, call: &serde_json::Valu
 impl TrainConfig {
     /// This saved run continued with what `call` may change (the resume rule of [`TrainOptions::resolve`]):
     /// budget, checkpointing, data directory, random-start fraction, the scheduler's redraw rule, adaptive
-    /// learning rate, reference noise and ending on root deviation (the rule and its distance) from `call`,
-    /// everything else from `self`.
+    /// learning rate, reference noise, ending on root deviation (the rule and its distance) and the reward
+    /// weights from `call` (which [`TrainOptions::resolve`] builds from the run's own and the call's
+    /// changes), everything else from `self`.
     pub fn resumed_with(&self, call: &TrainConfig) -> TrainConfig {
         TrainConfig {
             aps: ApsConfig {
@@ -779,6 +791,7 @@ impl TrainConfig {
             },
             env: EnvConfig {
                 ref_noise_max_deg: call.env.ref_noise_max_deg,
+                rewards: call.env.rewards,
                 termination: Termination {
                     end_on_root_deviation: call.env.termination.end_on_root_deviation,
                     root_deviation_factor: call.env.termination.root_deviation_factor,
@@ -935,9 +948,35 @@ mod tests {
         let has = |needle: &str| kept.iter().any(|l| l.contains(needle));
         assert!(has("ppo.num_envs: the run's 8 (this call: 16)"), "{kept:?}");
         assert!(has("env.randomization."), "{kept:?}");
-        assert!(has("contact_penalty"), "{kept:?}");
+        assert!(!has("contact_penalty"), "a reward weight given on resume is the call's: {kept:?}");
         assert!(has("motions: the run's 1 clip(s) (this call: 2)"), "{kept:?}");
         assert!(!has("budget") && !has("keep_checkpoints"), "{kept:?}");
+    }
+
+    /// Reward weights given on resume replace the run's own from there on (a fine-tuning stage); the run's
+    /// other weights stay, a resume without them keeps the stage's, and bad ones are refused as for a new run.
+    #[test]
+    fn reward_weights_given_on_resume_start_a_stage_and_keep_the_run_s_others() {
+        use ictrl_sim::env::rewards::{ExpTerm, Weight};
+        let weights = |pairs: &[(&str, f64)]| pairs.iter().map(|(k, w)| (k.to_string(), *w)).collect::<BTreeMap<_, _>>();
+        let saved = resolve(TrainOptions { reward_weights: weights(&[("joint", 2.0)]), ..options() }, None).expect("saved");
+        assert_eq!(saved.env.rewards.weight("root_follow"), Some(Weight::Exp(ExpTerm { weight: 0.0, lambda: 10.0 })));
+        let plain = resolve(options(), Some(&saved)).expect("resumed without weights");
+        assert_eq!(plain.env.rewards, saved.env.rewards, "not given, the run's own");
+        let stage = resolve(TrainOptions { reward_weights: weights(&[("root_follow", 0.5)]), ..options() }, Some(&saved))
+            .expect("a stage");
+        assert_eq!(stage.env.rewards.weight("root_follow"), Some(Weight::Exp(ExpTerm { weight: 0.5, lambda: 10.0 })));
+        assert_eq!(stage.env.rewards.weight("joint"), saved.env.rewards.weight("joint"), "the run's other weights stay");
+        assert_eq!(stage.env.rewards.weight("contact"), Some(Weight::Penalty(recipe::CONTACT_PENALTY)));
+        let json = serde_json::to_string(&stage.env.rewards).expect("json");
+        assert!(json.contains("\"root_follow\":{\"weight\":0.5"), "the stage's config records the term: {json}");
+        assert_eq!(saved.resumed_with(&stage), stage, "the trainer, applying the resume rule again, keeps the stage");
+        let kept = resolve(options(), Some(&stage)).expect("the stage resumed");
+        assert_eq!(kept.env.rewards, stage.env.rewards);
+        for (bad, word) in [(("root_folow", 0.5), "unknown reward term 'root_folow'"), (("root_follow", f64::NAN), "finite")] {
+            let err = resolve(TrainOptions { reward_weights: weights(&[bad]), ..options() }, Some(&saved)).expect_err("bad weight");
+            assert!(err.to_string().contains(word), "{err}");
+        }
     }
 
     #[test]

@@ -305,8 +305,10 @@ pub struct TrainArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub init_log_std: Option<f64>,
     /// A reward weight replacing the method's default, by the term's key, e.g. `--reward contact_penalty=1`
-    /// for the paper's contact penalty (the recipe's is 0; an exponential term's ω, a penalty's λ; repeatable;
-    /// a new run's setting, kept on --resume).
+    /// for the paper's contact penalty (the recipe's is 0; an exponential term's ω, a penalty's λ;
+    /// repeatable). On --resume the run keeps its own weights but those given, which change from the resumed
+    /// iteration on (a fine-tuning stage, e.g. `--reward root_follow=0.5` to reward keeping up with the
+    /// reference's root).
     #[arg(long = "reward", value_name = "KEY=WEIGHT", value_parser = parse_reward_weight)]
     pub reward_weights: Vec<(String, f64)>,
 }
