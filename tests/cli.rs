@@ -239,3 +239,43 @@ fn a_parked_run_resumes_exactly_as_the_run_itself() {
     assert_eq!(names(&parked), before, "the earlier park is kept");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--reward` on a resume starts a stage: the weight is the call's from the resumed iteration on, in the
+/// run's config and its logged reward, and the run's other weights stay. A bad one is refused, the run left as
+/// it was.
+#[test]
+fn a_reward_weight_given_on_resume_changes_the_run_from_there_on() {
+    let dir = std::env::temp_dir().join(format!("ictrl-cli-reward-stage-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.to_str().expect("utf-8");
+    let train = |steps: &str, extra: &[&str]| {
+        let mut args = vec![
+            "train", "--robot", "bruce", "--motions", "cmu_07_01", "--envs", "2", "--num-steps", "32", "--steps", steps,
+            "--reward", "joint=2", "--out", out,
+        ];
+        args.extend_from_slice(extra);
+        ictrl(&args)
+    };
+    let o = train("64", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = train("128", &["--resume", "--reward", "root_follow=0.5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |p: PathBuf| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).expect("json")
+    };
+    let config = |ckpt: &str| read(dir.join(ckpt).join("config.json"))["env"]["rewards"].clone();
+    assert!(config("ckpt-00000001").get("root_follow").is_none(), "{}", config("ckpt-00000001"));
+    let stage = config("ckpt-00000002");
+    assert_eq!(stage["root_follow"]["weight"], 0.5, "{stage}");
+    assert_eq!(stage["joint"]["weight"], 2.0, "the run's other weights stay: {stage}");
+    let metrics = std::fs::read_to_string(dir.join("metrics.jsonl")).expect("metrics");
+    let lines: Vec<serde_json::Value> = metrics.lines().map(|l| serde_json::from_str(l).expect("json")).collect();
+    assert!(lines[0].get("reward/root_follow").is_none(), "{}", lines[0]);
+    assert!(lines[1]["reward/root_follow"].as_f64().is_some_and(|r| r > 0.0), "{}", lines[1]);
+
+    let before = std::fs::read_to_string(dir.join("latest.json")).expect("latest");
+    let o = train("192", &["--resume", "--reward", "root_follow=-1"]);
+    assert!(!o.status.success() && stderr(&o).contains("root_follow=-1 must be finite and non-negative"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(dir.join("latest.json")).expect("latest"), before, "the run is left as it was");
+    let _ = std::fs::remove_dir_all(&dir);
+}
