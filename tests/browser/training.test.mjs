@@ -41,9 +41,11 @@ describe('training dashboard', () => {
     await page.selectOption('#job-method', 'amp');
     assert.equal(await page.inputValue('#job-rsi'), '1');
     assert.ok(await page.isDisabled('#job-delta-legs'), 'δ does not apply to AMP');
+    assert.ok(await page.isDisabled('#job-root-follow'), "AMP's task reward is the root-following term");
     await page.selectOption('#job-method', 'ictrl');
     assert.equal(await page.inputValue('#job-rsi'), '0');
     assert.ok(!(await page.isDisabled('#job-delta-legs')), 'δ applies to I-CTRL');
+    assert.ok(!(await page.isDisabled('#job-root-follow')), 'the keep-up reward is an I-CTRL weight');
     // a δ of its own for the legs: the player must pick it up when it plays the checkpoint (client test)
     await page.fill('#job-delta-legs', '25');
     // training with reference noise: each episode draws σ from [0, 4°]
@@ -53,6 +55,8 @@ describe('training dashboard', () => {
     await page.check('#job-aps-redraw');
     // the root-deviation rule's distance, sent whether or not the rule is on (the job's spec records it)
     await page.fill('#job-root-dev-factor', '2');
+    // the root-following reward's weight (I-CTRL's keep-up term), sent as the run's reward weight
+    await page.fill('#job-root-follow', '0.5');
     const before = await page.textContent('#job-form-status');
     await page.click('#job-start');
     await page.waitForFunction((b) => {
@@ -68,6 +72,7 @@ describe('training dashboard', () => {
     const { spec } = await getJson(`/api/jobs/${m[1]}`);
     assert.equal(spec.ref_noise_deg, 4, JSON.stringify(spec));
     assert.equal(spec.root_deviation_factor, 2, JSON.stringify(spec));
+    assert.equal(spec.reward_weights?.root_follow, 0.5, JSON.stringify(spec));
     return m[1];
   }
 

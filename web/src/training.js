@@ -85,6 +85,8 @@ export class Training extends EventTarget {
       const targets = $('#job-method').value !== 'ictrl'; // the baselines output the targets: no δ
       $('#job-delta-unbounded').disabled = targets;
       for (const g of ['legs', 'torso', 'arms']) $(`#job-delta-${g}`).disabled = targets || $('#job-delta-unbounded').checked;
+      // AMP's task reward is the root-following term itself, DeepMimic's reward its own terms: the field is I-CTRL's.
+      $('#job-root-follow').disabled = targets;
     };
     $('#job-delta-unbounded').addEventListener('change', syncDelta);
     $('#job-method').addEventListener('change', () => {
@@ -160,6 +162,11 @@ export class Training extends EventTarget {
         end_on_root_deviation: $('#job-root-dev').checked,
         root_deviation_factor: Math.min(20, Math.max(0.1, Number($('#job-root-dev-factor').value) || 1)),
         aps_redraw: $('#job-aps-redraw').checked,
+        // The root-following reward's weight (0: off), sent either way for I-CTRL: on a resumed run it is the
+        // weight from the resumed iteration on (a fine-tuning stage).
+        ...($('#job-method').value === 'ictrl'
+          ? { reward_weights: { root_follow: Math.min(10, Math.max(0, Number($('#job-root-follow').value) || 0)) } }
+          : {}),
         seed: Math.max(0, Math.floor(Number($('#job-seed').value) || 0)),
       };
     }
