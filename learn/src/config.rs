@@ -687,6 +687,11 @@ impl TrainOptions {
         if self.method == Method::Ictrl {
             config.env.rewards.set_weight("contact_penalty", recipe::CONTACT_PENALTY).map_err(LearnError::Invalid)?;
         }
+        // A resumed run starts from its own weights; the call's replace them from the resumed iteration on (a
+        // fine-tuning stage with a changed reward), the run's others kept.
+        if let Some(saved) = saved {
+            config.env.rewards = saved.env.rewards;
+        }
         for (key, &w) in &self.reward_weights {
             config.env.rewards.set_weight(key, w).map_err(LearnError::Invalid)?;
         }
@@ -711,15 +716,7 @@ impl TrainOptions {
         }
         config.data_dir = data_dir;
         let config = match saved {
-            Some(saved) => {
-                // The call's reward weights replace the run's own from the resumed iteration on (a
-                // fine-tuning stage with a changed reward); the run's other weights are kept.
-                config.env.rewards = saved.env.rewards;
-                for (key, &w) in &self.reward_weights {
-                    config.env.rewards.set_weight(key, w).map_err(LearnError::Invalid)?;
-                }
-                saved.resumed_with(&config)
-            }
+            Some(saved) => saved.resumed_with(&config),
             None => config,
         };
         config.validate()?;
