@@ -86,8 +86,9 @@ fn solver_settings_change_what_stand_measures() {
 #[test]
 fn bad_solver_and_training_options_are_refused_with_a_message() {
     let kl_dir = std::env::temp_dir().join(format!("ictrl-cli-kl-{}", std::process::id())).display().to_string();
-    let cases: [(&[&str], &str); 12] = [
+    let cases: [(&[&str], &str); 13] = [
         (&["stand", "--robot", "bruce", "--pgs-iterations", "0"], "--pgs-iterations must be between 1 and 64, got 0"),
+        (&["bench", "policy", "--checkpoint", "bruce-walk", "--batch", "0"], "--batch must be at least 1"),
         (&["bench", "sim", "--robot", "bruce", "--prediction-distance-m", "NaN"], "--prediction-distance-m must be between 0 and 0.1 (m), got NaN"),
         (&["stand", "--robot", "bruce", "--dynamics", "semi"], "unknown dynamics 'semi' (one of rapier, crb, crb_explicit, fast, implicit_pd)"),
         (&["bench", "sim", "--robot", "bruce", "--steps", "0"], "--steps must be at least 1"),
@@ -124,6 +125,18 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
         assert!(stderr(&o).contains(expected), "{args:?}: {}", stderr(&o));
     }
     assert!(!std::path::Path::new(&kl_dir).join("latest.json").exists(), "a refused run writes no checkpoint");
+}
+
+/// `bench policy --batch N` times calls of N observations (the batch sizes a rollout could use).
+#[test]
+fn the_policy_benchmark_times_the_batch_it_is_given() {
+    let walk = shipped("bruce-walk").display().to_string();
+    let o = ictrl(&["bench", "policy", "--checkpoint", &walk, "--batch", "8", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = json(&o);
+    assert_eq!(r["batch"], 8, "{r}");
+    let (per_call_us, obs_per_s) = (r["batch_median_us"].as_f64().unwrap(), r["batch_obs_per_s"].as_f64().unwrap());
+    assert!(per_call_us > 0.0 && (obs_per_s * per_call_us / 1e6 - 8.0).abs() < 1e-6, "{r}");
 }
 
 /// `bench sim --steps N` does exactly N steps per world (what instruction counts compare between builds).

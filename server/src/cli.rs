@@ -484,6 +484,9 @@ pub enum BenchCommand {
         /// A run, checkpoint or policy directory.
         #[arg(long)]
         checkpoint: PathBuf,
+        /// Observations per call of the throughput measurement (a rollout's worth of environments)
+        #[arg(long, default_value_t = ictrl_learn::BENCH_BATCH)]
+        batch: usize,
         #[arg(long)]
         json: bool,
     },

@@ -201,9 +201,12 @@ pub fn train(
 }
 
 /// `ictrl bench policy`: batch-1 latency and batched throughput of a checkpoint's policy.
-pub fn policy(checkpoint: &std::path::Path, json: bool) -> Result<()> {
+pub fn policy(checkpoint: &std::path::Path, batch: usize, json: bool) -> Result<()> {
+    if batch == 0 {
+        bail!("--batch must be at least 1");
+    }
     warn_if_debug();
-    let report = ictrl_learn::bench_policy(checkpoint)?;
+    let report = ictrl_learn::bench_policy_with(checkpoint, batch, 2000)?;
     if json {
         return super::print_json(&report);
     }

@@ -42,7 +42,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Bench(BenchCommand::Env { robot, motion, envs, seconds, solver, multibody, json })) => {
             bench::env(&data()?, &robot, &motion, envs, seconds, &solver, multibody, json)
         }
-        Some(Command::Bench(BenchCommand::Policy { checkpoint, json })) => bench::policy(&checkpoint, json),
+        Some(Command::Bench(BenchCommand::Policy { checkpoint, batch, json })) => bench::policy(&checkpoint, batch, json),
         Some(Command::Bench(BenchCommand::Viewers(args))) => bench_viewers::run(data()?, &args),
         Some(Command::Bench(BenchCommand::Train {
             robot,
