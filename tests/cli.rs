@@ -86,7 +86,7 @@ fn solver_settings_change_what_stand_measures() {
 #[test]
 fn bad_solver_and_training_options_are_refused_with_a_message() {
     let kl_dir = std::env::temp_dir().join(format!("ictrl-cli-kl-{}", std::process::id())).display().to_string();
-    let cases: [(&[&str], &str); 13] = [
+    let cases: [(&[&str], &str); 14] = [
         (&["stand", "--robot", "bruce", "--pgs-iterations", "0"], "--pgs-iterations must be between 1 and 64, got 0"),
         (&["bench", "policy", "--checkpoint", "bruce-walk", "--batch", "0"], "--batch must be at least 1"),
         (&["bench", "sim", "--robot", "bruce", "--prediction-distance-m", "NaN"], "--prediction-distance-m must be between 0 and 0.1 (m), got NaN"),
@@ -117,6 +117,10 @@ fn bad_solver_and_training_options_are_refused_with_a_message() {
         (
             &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--hidden-layers", "0"],
             "hidden_layers must be between 1 and 16, got 0",
+        ),
+        (
+            &["train", "--robot", "bruce", "--motions", "cmu_07_01", "--steps", "64", "--out", &kl_dir, "--env-group", "300"],
+            "env_group must be at most 256 (0: all environments at once), got 300",
         ),
     ];
     for (args, expected) in cases {

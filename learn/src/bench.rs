@@ -95,6 +95,8 @@ pub struct TrainBench {
     pub epochs: usize,
     pub minibatches: usize,
     pub minibatch_size: usize,
+    /// Environments stepped together through a rollout (all of them when the config asks for 0).
+    pub env_group: usize,
     pub iterations: usize,
     /// Worker threads (environments and the actor/critic pair run on them).
     pub threads: usize,
@@ -169,6 +171,7 @@ pub fn bench_train(
         epochs: config.ppo.update_epochs,
         minibatches: config.ppo.num_minibatches,
         minibatch_size: config.ppo.minibatch_size(),
+        env_group: config.ppo.group_size(),
         iterations,
         threads: rayon::current_num_threads(),
         env_steps_per_s,

@@ -64,11 +64,12 @@ impl RolloutBuffer {
         self.len() == 0
     }
 
-    /// Stores step `t` of every environment.
+    /// Stores step `t` of the environments `first..first + logprobs.len()` (every argument holds their rows).
     #[allow(clippy::too_many_arguments)]
     pub fn store(
         &mut self,
         t: usize,
+        first: usize,
         actor_obs: &[f32],
         critic_obs: &[f32],
         actions: &[f32],
@@ -77,8 +78,8 @@ impl RolloutBuffer {
         rewards: &[f32],
         ended: &[bool],
     ) {
-        let n = self.num_envs;
-        let row = t * n;
+        let n = logprobs.len();
+        let row = t * self.num_envs + first;
         self.actor_obs[row * self.actor_dim..(row + n) * self.actor_dim].copy_from_slice(actor_obs);
         self.critic_obs[row * self.critic_dim..(row + n) * self.critic_dim].copy_from_slice(critic_obs);
         self.actions[row * self.action_dim..(row + n) * self.action_dim].copy_from_slice(actions);

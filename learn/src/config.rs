@@ -88,6 +88,12 @@ pub struct PpoConfig {
     pub obs_clip: f64,
     /// Clip of scaled rewards (default 10).
     pub reward_clip: f64,
+    /// Environments stepped together through a rollout: the first `env_group` take all `num_steps` steps,
+    /// then the next group, and so on (default 0: all environments at once, every step, the order of runs
+    /// from before the setting). A small group's worlds stay in the core's cache between its steps, at the
+    /// cost of smaller inference batches; the samples are the same in distribution, the order of the random
+    /// draws and of the normalisers' updates is not (docs/DESIGN.md §8).
+    pub env_group: usize,
 }
 
 impl Default for PpoConfig {
@@ -112,11 +118,17 @@ impl Default for PpoConfig {
             norm_reward: true,
             obs_clip: 10.0,
             reward_clip: 10.0,
+            env_group: 0,
         }
     }
 }
 
 impl PpoConfig {
+    /// Environments per group of the rollout ([`Self::env_group`]): all of them for 0 or a group as large.
+    pub fn group_size(&self) -> usize {
+        if self.env_group == 0 { self.num_envs } else { self.env_group.min(self.num_envs) }
+    }
+
     /// Samples per iteration: `num_envs × num_steps`.
     pub fn batch_size(&self) -> usize {
         self.num_envs * self.num_steps
@@ -137,6 +149,9 @@ impl PpoConfig {
         }
         if self.batch_size() > MAX_BATCH {
             return bad(format!("num_envs × num_steps must be at most {MAX_BATCH}, got {}", self.batch_size()));
+        }
+        if self.env_group > MAX_ENVS {
+            return bad(format!("env_group must be at most {MAX_ENVS} (0: all environments), got {}", self.env_group));
         }
         if self.num_minibatches == 0 || self.num_minibatches > self.batch_size() {
             return bad(format!(
@@ -479,6 +494,11 @@ pub struct TrainOptions {
     /// penalty is the recipe's 0 unless given here (the paper's is 1).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub reward_weights: BTreeMap<String, f64>,
+    /// Environments stepped together through a rollout (default 8, the recipe's; 0: all at once; see
+    /// [`PpoConfig::env_group`]). Not given, a resumed run keeps its own; given, it changes from the resumed
+    /// iteration on.
+    #[serde(default)]
+    pub env_group: Option<usize>,
 }
 
 /// The training method: I-CTRL or one of the paper's baselines, in the same networks, PPO and physics.
@@ -563,6 +583,10 @@ pub mod recipe {
     /// iteration's time on 2 cores, and with 2 epochs BRUCE's library run made 1.9× the samples an hour and was
     /// ahead per sample; G1's made 1.8× and was a little behind per sample (README, "Library policies").
     pub const UPDATE_EPOCHS: usize = 2;
+    /// Environments stepped together through a rollout (`env_group`; `TrainConfig::new`'s 0, all at once): with
+    /// 64 environments on one core each step missed the core's 1 MB L2 cache ~1,650 times, and in groups of 8
+    /// G1's rollout took less time per sample (docs/DESIGN.md §8).
+    pub const ENV_GROUP: usize = 8;
 }
 
 impl TrainOptions {
@@ -595,6 +619,7 @@ impl TrainOptions {
             aps_redraw: None,
             privileged_critic: true,
             reward_weights: BTreeMap::new(),
+            env_group: None,
         }
     }
 
@@ -603,8 +628,8 @@ impl TrainOptions {
     /// The resume rule lives here and only here. `saved` is the configuration of the run being resumed: it
     /// keeps its robot, motions, method, networks, PPO recipe, observation, rewards and randomization (its
     /// policy depends on them); a call may change its budget, checkpointing, random-start fraction, adaptive
-    /// learning rate, reference noise, root-deviation rule and the reward weights it names, and keeps the
-    /// saved values of those it does not give.
+    /// learning rate, reference noise, root-deviation rule, rollout grouping and the reward weights it names,
+    /// and keeps the saved values of those it does not give.
     pub fn resolve(&self, motions: &[String], data_dir: Option<PathBuf>, saved: Option<&TrainConfig>) -> Result<TrainConfig> {
         let bound = |name: &str, v: Option<usize>, max: usize| match v {
             Some(n) if n == 0 || n > max => Err(LearnError::Invalid(format!("{name} must be between 1 and {max}, got {n}"))),
@@ -615,6 +640,13 @@ impl TrainOptions {
         bound("update_epochs", self.update_epochs, MAX_OPTION_UPDATE_EPOCHS)?;
         bound("hidden_layers", self.hidden_layers, MAX_OPTION_HIDDEN_LAYERS)?;
         bound("hidden_size", self.hidden_size, MAX_OPTION_HIDDEN_SIZE)?;
+        if let Some(g) = self.env_group
+            && g > MAX_OPTION_ENVS
+        {
+            return Err(LearnError::Invalid(format!(
+                "env_group must be at most {MAX_OPTION_ENVS} (0: all environments at once), got {g}"
+            )));
+        }
         if let Some(lr) = self.learning_rate
             && !(lr.is_finite() && lr > 0.0 && lr <= MAX_OPTION_LEARNING_RATE)
         {
@@ -707,6 +739,7 @@ impl TrainOptions {
             (None, None) => Some(recipe::DESIRED_KL),
         };
         config.env.ref_noise_max_deg = self.ref_noise_deg.or(saved.map(|c| c.env.ref_noise_max_deg)).unwrap_or(0.0);
+        config.ppo.env_group = self.env_group.or(saved.map(|c| c.ppo.env_group)).unwrap_or(recipe::ENV_GROUP);
         config.budget = Budget { minutes: self.minutes, steps: self.steps };
         if let Some(k) = self.checkpoint_every {
             config.checkpoint_every = k;
@@ -775,8 +808,8 @@ fn json_differences(path: &str, run: &serde_json::Value, call: &serde_json::Valu
 impl TrainConfig {
     /// This saved run continued with what `call` may change (the resume rule of [`TrainOptions::resolve`]):
     /// budget, checkpointing, data directory, random-start fraction, the scheduler's redraw rule, adaptive
-    /// learning rate, reference noise, ending on root deviation (the rule and its distance) and the reward
-    /// weights from `call` (which [`TrainOptions::resolve`] builds from the run's own and the call's
+    /// learning rate, reference noise, ending on root deviation (the rule and its distance), the rollout's
+    /// environment groups and the reward weights from `call` (which [`TrainOptions::resolve`] builds from the run's own and the call's
     /// changes), everything else from `self`.
     pub fn resumed_with(&self, call: &TrainConfig) -> TrainConfig {
         TrainConfig {
@@ -796,7 +829,7 @@ impl TrainConfig {
                 },
                 ..self.env.clone()
             },
-            ppo: PpoConfig { desired_kl: call.ppo.desired_kl, ..self.ppo.clone() },
+            ppo: PpoConfig { desired_kl: call.ppo.desired_kl, env_group: call.ppo.env_group, ..self.ppo.clone() },
             budget: call.budget.clone(),
             checkpoint_every: call.checkpoint_every,
             keep_checkpoints: call.keep_checkpoints,
@@ -831,6 +864,29 @@ mod tests {
         assert_eq!(asked.ppo.update_epochs, 4);
         let lines = TrainOptions { update_epochs: Some(2), ..options() }.kept_on_resume(&four.motions, &four);
         assert!(lines.iter().any(|l| l.starts_with("ppo.update_epochs: the run's 4")), "{lines:?}");
+    }
+
+    /// A new run steps its environments in the recipe's groups; a run saved before the setting (no
+    /// `env_group` in its config) reads as all at once and stays so when resumed, unless the call names a
+    /// group, which then applies from the resumed iteration on.
+    #[test]
+    fn the_rollout_s_groups_are_the_recipe_s_for_a_new_run_and_a_run_s_own_on_resume() {
+        let new = resolve(options(), None).expect("new run");
+        assert_eq!(new.ppo.env_group, recipe::ENV_GROUP);
+        assert_eq!(TrainConfig::new("bruce").ppo.env_group, 0, "the base steps all environments at once");
+        let mut json = serde_json::to_value(&new).expect("json");
+        json["ppo"].as_object_mut().expect("ppo").remove("env_group");
+        let old: TrainConfig = serde_json::from_value(json).expect("a config from before the setting");
+        assert_eq!(old.ppo.env_group, 0);
+        assert_eq!(resolve(options(), Some(&old)).expect("resumed").ppo.env_group, 0);
+        let asked = resolve(TrainOptions { env_group: Some(8), ..options() }, Some(&old)).expect("resumed");
+        assert_eq!(asked.ppo.env_group, 8);
+        assert_eq!(asked.resumed_with(&asked).ppo.env_group, 8, "the trainer's second application keeps it");
+        let too_many = resolve(TrainOptions { env_group: Some(257), ..options() }, None).unwrap_err().to_string();
+        assert!(too_many.contains("env_group must be at most 256"), "{too_many}");
+        assert_eq!(PpoConfig { num_envs: 64, env_group: 8, ..PpoConfig::default() }.group_size(), 8);
+        assert_eq!(PpoConfig { num_envs: 6, env_group: 8, ..PpoConfig::default() }.group_size(), 6);
+        assert_eq!(PpoConfig { num_envs: 64, env_group: 0, ..PpoConfig::default() }.group_size(), 64);
     }
 
     #[test]
@@ -1113,10 +1169,12 @@ mod tests {
         assert!(!paper.aps.redraw_on_failure && !paper.aps.recompute_all, "Algorithm 1");
         assert_eq!((paper.ppo.desired_kl, paper.network.init_log_std, contact(&paper)), (None, -2.0, Some(1.0)));
         assert_eq!(paper.ppo.update_epochs, 4);
+        assert_eq!((run.ppo.env_group, paper.ppo.env_group), (recipe::ENV_GROUP, 0));
         // Everything else is TrainConfig::new's.
         let mut same = run.clone();
         same.ppo.desired_kl = paper.ppo.desired_kl;
         same.ppo.update_epochs = paper.ppo.update_epochs;
+        same.ppo.env_group = paper.ppo.env_group;
         same.network.init_log_std = paper.network.init_log_std;
         same.env.rewards = paper.env.rewards.clone();
         same.aps = paper.aps.clone();

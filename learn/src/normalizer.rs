@@ -189,13 +189,22 @@ impl RewardScaler {
         if self.returns.len() != rewards.len() {
             self.returns = vec![0.0; rewards.len()];
         }
-        for (ret, r) in self.returns.iter_mut().zip(rewards) {
+        self.scale_group(0, rewards, ended)
+    }
+
+    /// [`Self::scale`] for the environments `first..first + rewards.len()` of the scaler's.
+    pub fn scale_group(&mut self, first: usize, rewards: &[f64], ended: &[bool]) -> Vec<f64> {
+        if self.returns.len() < first + rewards.len() {
+            self.returns.resize(first + rewards.len(), 0.0);
+        }
+        let returns = &mut self.returns[first..first + rewards.len()];
+        for (ret, r) in returns.iter_mut().zip(rewards) {
             *ret = *ret * self.gamma + r;
         }
-        let rows: Vec<f32> = self.returns.iter().map(|&x| x as f32).collect();
+        let rows: Vec<f32> = returns.iter().map(|&x| x as f32).collect();
         self.stats.update(&rows);
         let std = (self.stats.var[0] + VAR_EPS).sqrt();
-        for (ret, &e) in self.returns.iter_mut().zip(ended) {
+        for (ret, &e) in returns.iter_mut().zip(ended) {
             if e {
                 *ret = 0.0;
             }
@@ -212,6 +221,22 @@ impl RewardScaler {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Environments scaled group by group keep the discounted returns they would have all at once, and the
+    /// statistics see the same returns.
+    #[test]
+    fn a_group_s_rewards_go_into_its_own_environments_returns() {
+        let (mut all, mut grouped) = (RewardScaler::new(3, 0.5, 10.0), RewardScaler::new(3, 0.5, 10.0));
+        for (rewards, ended) in [([1.0, 2.0, 3.0], [false, true, false]), ([4.0, 5.0, 6.0], [false; 3])] {
+            all.scale(&rewards, &ended);
+            grouped.scale_group(0, &rewards[..2], &ended[..2]);
+            grouped.scale_group(2, &rewards[2..], &ended[2..]);
+        }
+        assert_eq!(all.returns, vec![4.5, 5.0, 7.5]);
+        assert_eq!(grouped.returns, all.returns);
+        assert!((grouped.stats.count - all.stats.count).abs() < 1e-9);
+        assert!((grouped.stats.mean[0] - all.stats.mean[0]).abs() < 1e-9, "{:?} {:?}", grouped.stats, all.stats);
+    }
 
     #[test]
     fn batched_updates_match_the_moments_of_all_samples() {

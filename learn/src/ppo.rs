@@ -100,6 +100,14 @@ pub struct IterationStats {
     pub cancelled: bool,
 }
 
+/// Runs `work` on a thread of rayon's pool (at once when called from one). A rollout and an update make
+/// thousands of parallel calls (inference, environment steps, the learner's kernels); made from a thread
+/// outside the pool, each would hand its work to the pool and sleep until it is done, a thread switch per
+/// call, and the worlds and weights would be touched from two cores.
+fn on_pool<R: Send>(work: impl FnOnce() -> R + Send) -> R {
+    rayon::scope(|_| work())
+}
+
 impl Ppo {
     /// The learner's state besides its weights (see [`LearnerState`]).
     pub fn state(&self) -> LearnerState {
@@ -169,7 +177,16 @@ impl Ppo {
     /// One PPO iteration: collect a rollout, compute GAE, update. Returns `None` when `cancel` was raised
     /// during the rollout (nothing is learned from a partial rollout); a cancel during the update ends it
     /// early, like the KL early stop.
-    pub fn iterate<E: RolloutEnv>(
+    pub fn iterate<E: RolloutEnv + Send>(
+        &mut self,
+        envs: &mut E,
+        learning_rate: f64,
+        cancel: &AtomicBool,
+    ) -> Result<Option<IterationStats>> {
+        on_pool(|| self.iterate_on_pool(envs, learning_rate, cancel))
+    }
+
+    fn iterate_on_pool<E: RolloutEnv + Send>(
         &mut self,
         envs: &mut E,
         learning_rate: f64,
@@ -186,19 +203,19 @@ impl Ppo {
 
     /// (1) Rollout and (2) GAE into the buffer, without learning from it (what [`Self::iterate`] does
     /// first; alone, it measures the environments and inference of a training iteration).
-    pub fn collect<E: RolloutEnv>(&mut self, envs: &mut E, cancel: &AtomicBool) -> Result<Option<IterationStats>> {
+    pub fn collect<E: RolloutEnv + Send>(&mut self, envs: &mut E, cancel: &AtomicBool) -> Result<Option<IterationStats>> {
         if envs.num_envs() != self.config.num_envs {
             return Err(LearnError::Invalid("environment count differs from the PPO config".into()));
         }
         let t0 = Instant::now();
-        let Some(mut stats) = self.collect_rollout(envs, cancel)? else { return Ok(None) };
+        let Some(mut stats) = on_pool(|| self.collect_rollout(envs, cancel))? else { return Ok(None) };
         stats.rollout_s = t0.elapsed().as_secs_f64();
         Ok(Some(stats))
     }
 
     fn collect_rollout<E: RolloutEnv>(&mut self, envs: &mut E, cancel: &AtomicBool) -> Result<Option<IterationStats>> {
         let (n, steps) = (self.config.num_envs, self.config.num_steps);
-        let dof = envs.dof();
+        let (dof, actor_dim, critic_dim) = (envs.dof(), envs.actor_dim(), envs.critic_dim());
         let log_std = self.agent.actor.log_std.value.clone();
         let std: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
         // log N(u | μ, σ) = −½ε² − Σ log σ − A·½ ln 2π with u = μ + σ ε
@@ -206,68 +223,85 @@ impl Ppo {
         let mut stats = IterationStats::default();
         let mut reward_sum = 0.0;
         let mut terms = RewardTerms::default();
-        for t in 0..steps {
-            if cancel.load(Ordering::Relaxed) {
-                return Ok(None);
-            }
-            // Observation normalisation (detail: running mean/std, updated with every observation).
-            self.actor_norm.update(envs.actor_obs());
-            self.critic_norm.update(envs.critic_obs());
-            let actor_obs = self.actor_norm.normalize(envs.actor_obs());
-            let critic_obs = self.critic_norm.normalize(envs.critic_obs());
-            let ti = Instant::now();
-            let FusedAgent { actor, critic, .. } = &mut self.agent;
-            let (mean, values) =
-                rayon::join(|| actor.mean(&actor_obs, n).to_vec(), || critic.value(&critic_obs, n).to_vec());
-            stats.inference_s += ti.elapsed().as_secs_f64();
-
-            let mut actions = vec![0.0f32; n * dof];
-            let mut logprobs = vec![logp_const; n];
-            for e in 0..n {
-                for j in 0..dof {
-                    let eps: f32 = StandardNormal.sample(&mut self.action_rng);
-                    actions[e * dof + j] = mean[e * dof + j] + std[j] * eps;
-                    logprobs[e] -= 0.5 * eps * eps;
+        // Group after group of environments, each through every step of the rollout (all at once by default).
+        let size = self.config.group_size();
+        for group in (0..n).step_by(size.max(1)).map(|first| first..(first + size).min(n)) {
+            let g = group.len();
+            for t in 0..steps {
+                if cancel.load(Ordering::Relaxed) {
+                    return Ok(None);
                 }
-            }
-
-            let te = Instant::now();
-            let mut batch = envs.step(&actions)?;
-            stats.env_s += te.elapsed().as_secs_f64();
-            if let Some(amp) = &mut self.amp {
-                let transitions = batch.amp_transitions.as_deref().ok_or_else(|| {
-                    LearnError::Invalid("AMP training needs environments that report their transitions".into())
-                })?;
+                // Observation normalisation (detail: running mean/std, updated with every observation).
+                let raw_actor = &envs.actor_obs()[group.start * actor_dim..group.end * actor_dim];
+                let raw_critic = &envs.critic_obs()[group.start * critic_dim..group.end * critic_dim];
+                self.actor_norm.update(raw_actor);
+                self.critic_norm.update(raw_critic);
+                let actor_obs = self.actor_norm.normalize(raw_actor);
+                let critic_obs = self.critic_norm.normalize(raw_critic);
                 let ti = Instant::now();
-                let style = amp.reward(transitions)?;
+                let FusedAgent { actor, critic, .. } = &mut self.agent;
+                let (mean, values) =
+                    rayon::join(|| actor.mean(&actor_obs, g).to_vec(), || critic.value(&critic_obs, g).to_vec());
                 stats.inference_s += ti.elapsed().as_secs_f64();
-                let w = amp.config.style_weight;
-                batch.rewards.iter_mut().zip(style).for_each(|(r, s)| *r += w * s);
-            }
-            reward_sum += batch.rewards.iter().sum::<f64>();
-            terms.add(&batch.terms);
-            let mut rewards: Vec<f64> = if self.config.norm_reward {
-                self.reward_scaler.scale(&batch.rewards, &batch.ended)
-            } else {
-                batch.rewards.clone()
-            };
-            // Time-limit bootstrap: the clip ended, not the robot; add γ·V(final observation).
-            let finals: Vec<usize> = (0..n).filter(|&e| batch.final_critic_obs[e].is_some()).collect();
-            if !finals.is_empty() {
-                let mut rows = Vec::with_capacity(finals.len() * envs.critic_dim());
-                for obs in batch.final_critic_obs.iter().flatten() {
-                    rows.extend(self.critic_norm.normalize(obs));
+
+                let mut actions = vec![0.0f32; g * dof];
+                let mut logprobs = vec![logp_const; g];
+                for e in 0..g {
+                    for j in 0..dof {
+                        let eps: f32 = StandardNormal.sample(&mut self.action_rng);
+                        actions[e * dof + j] = mean[e * dof + j] + std[j] * eps;
+                        logprobs[e] -= 0.5 * eps * eps;
+                    }
                 }
-                let ti = Instant::now();
-                let v = self.agent.critic.value(&rows, finals.len());
-                for (&e, &v) in finals.iter().zip(v) {
-                    rewards[e] += self.config.gamma * f64::from(v);
+
+                let te = Instant::now();
+                let mut batch = envs.step(group.clone(), &actions)?;
+                stats.env_s += te.elapsed().as_secs_f64();
+                if let Some(amp) = &mut self.amp {
+                    let transitions = batch.amp_transitions.as_deref().ok_or_else(|| {
+                        LearnError::Invalid("AMP training needs environments that report their transitions".into())
+                    })?;
+                    let ti = Instant::now();
+                    let style = amp.reward(transitions)?;
+                    stats.inference_s += ti.elapsed().as_secs_f64();
+                    let w = amp.config.style_weight;
+                    batch.rewards.iter_mut().zip(style).for_each(|(r, s)| *r += w * s);
                 }
-                stats.inference_s += ti.elapsed().as_secs_f64();
+                reward_sum += batch.rewards.iter().sum::<f64>();
+                terms.add(&batch.terms);
+                let mut rewards: Vec<f64> = if self.config.norm_reward {
+                    self.reward_scaler.scale_group(group.start, &batch.rewards, &batch.ended)
+                } else {
+                    batch.rewards.clone()
+                };
+                // Time-limit bootstrap: the clip ended, not the robot; add γ·V(final observation).
+                let finals: Vec<usize> = (0..g).filter(|&e| batch.final_critic_obs[e].is_some()).collect();
+                if !finals.is_empty() {
+                    let mut rows = Vec::with_capacity(finals.len() * critic_dim);
+                    for obs in batch.final_critic_obs.iter().flatten() {
+                        rows.extend(self.critic_norm.normalize(obs));
+                    }
+                    let ti = Instant::now();
+                    let v = self.agent.critic.value(&rows, finals.len());
+                    for (&e, &v) in finals.iter().zip(v) {
+                        rewards[e] += self.config.gamma * f64::from(v);
+                    }
+                    stats.inference_s += ti.elapsed().as_secs_f64();
+                }
+                let rewards: Vec<f32> = rewards.iter().map(|&r| r as f32).collect();
+                self.buffer.store(
+                    t,
+                    group.start,
+                    &actor_obs,
+                    &critic_obs,
+                    &actions,
+                    &logprobs,
+                    &values,
+                    &rewards,
+                    &batch.ended,
+                );
+                stats.finished.extend(batch.finished);
             }
-            let rewards: Vec<f32> = rewards.iter().map(|&r| r as f32).collect();
-            self.buffer.store(t, &actor_obs, &critic_obs, &actions, &logprobs, &values, &rewards, &batch.ended);
-            stats.finished.extend(batch.finished);
         }
         let critic_obs = self.critic_norm.normalize(envs.critic_obs());
         let next_values = self.agent.critic.value(&critic_obs, n).to_vec();
@@ -538,7 +572,7 @@ mod tests {
         fn critic_obs(&self) -> &[f32] {
             &self.obs
         }
-        fn step(&mut self, actions: &[f32]) -> Result<crate::rollout::StepBatch> {
+        fn step(&mut self, group: std::ops::Range<usize>, actions: &[f32]) -> Result<crate::rollout::StepBatch> {
             let rewards: Vec<f64> =
                 actions.chunks(2).map(|u| -u.iter().map(|&x| f64::from(x - 1.0).powi(2)).sum::<f64>()).collect();
             let finished = rewards
@@ -554,8 +588,8 @@ mod tests {
                 })
                 .collect();
             Ok(crate::rollout::StepBatch {
-                ended: vec![true; self.n],
-                final_critic_obs: vec![None; self.n],
+                ended: vec![true; group.len()],
+                final_critic_obs: vec![None; group.len()],
                 finished,
                 rewards,
                 terms: RewardTerms::default(),
@@ -580,6 +614,102 @@ mod tests {
         let last: f64 = rewards[rewards.len() - 3..].iter().sum::<f64>() / 3.0;
         assert!(first < -3.0, "starts near −4: {rewards:?}");
         assert!(last > -1.0, "learns to aim at 1: {rewards:?}");
+    }
+
+    /// The toy problem learnt with the rollout in groups of 4 environments (and a last group of 2).
+    #[test]
+    fn ppo_solves_the_toy_problem_with_the_rollout_in_groups() {
+        let cfg = PpoConfig { num_envs: 14, num_steps: 16, learning_rate: 3e-3, env_group: 4, ..PpoConfig::default() };
+        let actor = ActorConfig::new(3, 2).with_hidden_size(32).with_hidden_layers(2);
+        let critic = CriticConfig::new(3).with_hidden_size(32).with_hidden_layers(2);
+        let mut ppo = Ppo::new(cfg, &actor, &critic, 1).expect("ppo");
+        let mut env = Toy { n: 14, obs: vec![0.5; 42] };
+        let cancel = AtomicBool::new(false);
+        let rewards: Vec<f64> =
+            (0..40).map(|_| ppo.iterate(&mut env, 3e-3, &cancel).expect("iterate").expect("stats").reward_mean).collect();
+        assert!(rewards[..3].iter().sum::<f64>() / 3.0 < -3.0, "starts near −4: {rewards:?}");
+        assert!(rewards[rewards.len() - 3..].iter().sum::<f64>() / 3.0 > -1.0, "learns to aim at 1: {rewards:?}");
+    }
+
+    /// Environments that count their own steps: environment `e`'s `k`-th step (from 0) is rewarded
+    /// `1000·e + k` and ends an episode every 5 steps; the observation is `[e, k]`. Records each call's group.
+    struct Counting {
+        steps: Vec<usize>,
+        obs: Vec<f32>,
+        calls: Vec<std::ops::Range<usize>>,
+    }
+
+    impl Counting {
+        fn new(n: usize) -> Self {
+            Self { steps: vec![0; n], obs: (0..n).flat_map(|e| [e as f32, 0.0]).collect(), calls: Vec::new() }
+        }
+    }
+
+    impl RolloutEnv for Counting {
+        fn num_envs(&self) -> usize {
+            self.steps.len()
+        }
+        fn actor_dim(&self) -> usize {
+            2
+        }
+        fn critic_dim(&self) -> usize {
+            2
+        }
+        fn dof(&self) -> usize {
+            1
+        }
+        fn actor_obs(&self) -> &[f32] {
+            &self.obs
+        }
+        fn critic_obs(&self) -> &[f32] {
+            &self.obs
+        }
+        fn step(&mut self, group: std::ops::Range<usize>, actions: &[f32]) -> Result<crate::rollout::StepBatch> {
+            assert_eq!(actions.len(), group.len(), "one action row per environment of the group");
+            self.calls.push(group.clone());
+            let mut batch = crate::rollout::StepBatch::default();
+            for e in group {
+                let k = self.steps[e];
+                batch.rewards.push(1000.0 * e as f64 + k as f64);
+                batch.ended.push((k + 1) % 5 == 0);
+                batch.final_critic_obs.push(None);
+                self.steps[e] = k + 1;
+                self.obs[2 * e + 1] = (k + 1) as f32;
+            }
+            Ok(batch)
+        }
+    }
+
+    /// In groups or all at once, step `t` of environment `e` lands in row `t·n + e` of the buffer, every
+    /// environment takes every step of the rollout, and the groups go one after the other, each through the
+    /// whole rollout.
+    #[test]
+    fn a_rollout_in_groups_fills_the_buffer_as_one_all_at_once_does() {
+        let (n, steps) = (7, 6);
+        let run = |group: usize| {
+            let cfg = PpoConfig { num_envs: n, num_steps: steps, norm_reward: false, env_group: group, ..PpoConfig::default() };
+            let actor = ActorConfig::new(2, 1).with_hidden_size(8).with_hidden_layers(1);
+            let critic = CriticConfig::new(2).with_hidden_size(8).with_hidden_layers(1);
+            let mut ppo = Ppo::new(cfg, &actor, &critic, 2).expect("ppo");
+            let mut env = Counting::new(n);
+            let stats = ppo.collect(&mut env, &AtomicBool::new(false)).expect("collect").expect("not cancelled");
+            assert_eq!(stats.env_steps, n * steps);
+            assert_eq!(env.steps, vec![steps; n], "every environment took every step");
+            (ppo.buffer, env.calls)
+        };
+        let (all, all_calls) = run(0);
+        let (grouped, grouped_calls) = run(3);
+        assert_eq!(all_calls, vec![0..7; steps]);
+        let want: Vec<_> = [0..3, 3..6, 6..7].into_iter().flat_map(|g| std::iter::repeat_n(g, steps)).collect();
+        assert_eq!(grouped_calls, want);
+        for buffer in [&all, &grouped] {
+            for t in 0..steps {
+                for e in 0..n {
+                    assert_eq!(buffer.rewards[t * n + e], (1000 * e + t) as f32, "reward of env {e} at step {t}");
+                    assert_eq!(buffer.ended[t * n + e], (t + 1) % 5 == 0, "end of env {e} at step {t}");
+                }
+            }
+        }
     }
 
     #[test]

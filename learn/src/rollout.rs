@@ -6,6 +6,7 @@
 //! is reset with a fresh seed `derive_seed(run_seed, EPISODES, k)` for the run's `k`-th episode, so seeds
 //! are deterministic from the run seed. Resets run in parallel like steps.
 
+use std::ops::Range;
 use std::sync::Arc;
 
 use ictrl_sim::env::{DoneReason, EnvConfig, ImitationEnv, RewardTerms, Track, VecEnv};
@@ -42,7 +43,7 @@ pub struct EpisodeRecord {
     pub success: bool,
 }
 
-/// What one vectorised step returns.
+/// What one vectorised step of a group of environments returns, one entry per environment of the group.
 #[derive(Debug, Clone, Default)]
 pub struct StepBatch {
     /// Raw rewards, one per environment.
@@ -56,7 +57,7 @@ pub struct StepBatch {
     /// Sum of the reward terms over the environments.
     pub terms: RewardTerms,
     /// With AMP features on ([`TrainEnvs::enable_amp_features`]): each environment's transition as AMP's
-    /// discriminator sees it, `[num_envs, 2 × features]` row-major, the state before the step then the state
+    /// discriminator sees it, `[group, 2 × features]` row-major, the state before the step then the state
     /// after it (the state the episode ended in, for an episode that ended).
     pub amp_transitions: Option<Vec<f32>>,
 }
@@ -73,8 +74,10 @@ pub trait RolloutEnv {
     fn actor_obs(&self) -> &[f32];
     /// Current critic observations, `[num_envs, critic_dim]`.
     fn critic_obs(&self) -> &[f32];
-    /// Steps every environment with its row of `actions` (`[num_envs, dof]`) and resets finished ones.
-    fn step(&mut self, actions: &[f32]) -> Result<StepBatch>;
+    /// Steps the environments `group` (a range of `0..num_envs`) with their rows of `actions` (`[group, dof]`)
+    /// and resets the finished ones; the others wait. A rollout steps every environment once per step, all at
+    /// once or group after group ([`crate::PpoConfig::env_group`]).
+    fn step(&mut self, group: Range<usize>, actions: &[f32]) -> Result<StepBatch>;
 }
 
 /// The vectorised training environments with auto-reset.
@@ -160,8 +163,12 @@ impl TrainEnvs {
     }
 
     fn current_amp_features(&self) -> Vec<f32> {
+        self.group_amp_features(0..self.num_envs())
+    }
+
+    fn group_amp_features(&self, group: Range<usize>) -> Vec<f32> {
         // Every environment has been reset by `new`, so each has a state.
-        self.envs.envs.iter().flat_map(|env| env.amp_features().unwrap_or_default()).collect()
+        self.envs.envs[group].iter().flat_map(|env| env.amp_features().unwrap_or_default()).collect()
     }
 
     pub fn aps(&self) -> &Aps {
@@ -178,8 +185,11 @@ impl TrainEnvs {
         self.slots.iter().map(|s| s.motion).collect()
     }
 
-    fn step_and_reset(&mut self, actions: &[f32]) -> Result<StepBatch> {
-        let n = self.num_envs();
+    fn step_and_reset(&mut self, group: Range<usize>, actions: &[f32]) -> Result<StepBatch> {
+        if group.is_empty() || group.end > self.num_envs() {
+            return Err(LearnError::Invalid(format!("environments {group:?} of {}", self.num_envs())));
+        }
+        let n = group.len();
         if actions.len() != n * self.dof {
             return Err(LearnError::Invalid(format!(
                 "{} actions for {n} environments of {} joints",
@@ -187,7 +197,7 @@ impl TrainEnvs {
                 self.dof
             )));
         }
-        let outputs = self.envs.step(actions);
+        let outputs = self.envs.step_group(group.clone(), actions);
         let mut batch = StepBatch {
             rewards: vec![0.0; n],
             ended: vec![false; n],
@@ -195,18 +205,19 @@ impl TrainEnvs {
             ..Default::default()
         };
         let mut to_reset = Vec::new();
-        for (e, out) in outputs.into_iter().enumerate() {
+        for (i, out) in outputs.into_iter().enumerate() {
             let out = out?;
+            let e = group.start + i;
             let slot = &mut self.slots[e];
             slot.episode_return += out.reward;
             slot.episode_length += 1;
-            batch.rewards[e] = out.reward;
+            batch.rewards[i] = out.reward;
             batch.terms.add(&out.terms);
             self.actor_obs[e * self.actor_dim..(e + 1) * self.actor_dim].copy_from_slice(&out.actor_obs);
             self.critic_obs[e * self.critic_dim..(e + 1) * self.critic_dim].copy_from_slice(&out.critic_obs);
             let Some(end) = out.done else { continue };
             let report = self.envs.envs[e].report();
-            batch.ended[e] = true;
+            batch.ended[i] = true;
             batch.finished.push(EpisodeRecord {
                 motion: slot.motion,
                 start_frame: slot.start_frame,
@@ -220,7 +231,7 @@ impl TrainEnvs {
                 // Algorithm 1: nothing changes on failure; the same clip is tried again (unless redrawn).
                 slot.motion = self.aps.after_failure(slot.motion);
             } else {
-                batch.final_critic_obs[e] = Some(out.critic_obs);
+                batch.final_critic_obs[i] = Some(out.critic_obs);
                 if slot.random_start {
                     // Not an APS clip: the scheduler is not told.
                 } else if let ClipEnd::Completed { next } = self.aps.on_clip_end(slot.motion, slot.start_frame) {
@@ -229,16 +240,16 @@ impl TrainEnvs {
             }
             to_reset.push(e);
         }
-        if let Some(current) = self.amp_current.take() {
-            let (d, next) = (self.amp_dim, self.current_amp_features());
-            let mut transitions = Vec::with_capacity(2 * current.len());
-            for e in 0..n {
+        if let Some(mut current) = self.amp_current.take() {
+            let (d, next) = (self.amp_dim, self.group_amp_features(group.clone()));
+            let mut transitions = Vec::with_capacity(2 * next.len());
+            for (i, e) in group.clone().enumerate() {
                 transitions.extend_from_slice(&current[e * d..(e + 1) * d]);
-                transitions.extend_from_slice(&next[e * d..(e + 1) * d]);
+                transitions.extend_from_slice(&next[i * d..(i + 1) * d]);
             }
             batch.amp_transitions = Some(transitions);
             self.reset_envs(&to_reset)?;
-            let mut current = next;
+            current[group.start * d..group.end * d].copy_from_slice(&next);
             for &e in &to_reset {
                 let fresh = self.envs.envs[e].amp_features().unwrap_or_default();
                 current[e * d..(e + 1) * d].copy_from_slice(&fresh);
@@ -308,7 +319,7 @@ impl RolloutEnv for TrainEnvs {
         &self.critic_obs
     }
 
-    fn step(&mut self, actions: &[f32]) -> Result<StepBatch> {
-        self.step_and_reset(actions)
+    fn step(&mut self, group: Range<usize>, actions: &[f32]) -> Result<StepBatch> {
+        self.step_and_reset(group, actions)
     }
 }

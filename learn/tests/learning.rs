@@ -128,9 +128,9 @@ impl RolloutEnv for Recording {
     fn critic_obs(&self) -> &[f32] {
         self.envs.critic_obs()
     }
-    fn step(&mut self, actions: &[f32]) -> ictrl_learn::Result<StepBatch> {
+    fn step(&mut self, group: std::ops::Range<usize>, actions: &[f32]) -> ictrl_learn::Result<StepBatch> {
         self.actions.extend_from_slice(actions);
-        let batch = self.envs.step(actions)?;
+        let batch = self.envs.step(group, actions)?;
         self.steps.push(batch.amp_transitions.clone().expect("AMP transitions"));
         Ok(batch)
     }
@@ -166,7 +166,7 @@ fn amp_bandit(style_weight: f64) -> ([f64; 2], [f64; 2]) {
     let mut reference = Vec::new();
     for _ in 0..16 {
         let actions: Vec<f32> = (0..32 * bruce.dof()).map(|_| 0.5 + 0.135 * Distribution::<f32>::sample(&StandardNormal, &mut rng)).collect();
-        reference.extend(demo.step(&actions).expect("step").amp_transitions.expect("transitions"));
+        reference.extend(demo.step(0..32, &actions).expect("step").amp_transitions.expect("transitions"));
     }
     let mut envs = Recording { envs: envs(config.seed).0, steps: Vec::new(), actions: Vec::new() };
     let (da, dc) = (envs.actor_dim(), envs.critic_dim());

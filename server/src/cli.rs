@@ -291,6 +291,11 @@ pub struct TrainArgs {
     /// Minibatches per epoch (default 4; a new run's setting, kept on --resume).
     #[arg(long)]
     pub num_minibatches: Option<usize>,
+    /// Environments stepped together through a rollout, group after group (default 8, the recipe's, which
+    /// keeps a group's worlds in the core's cache; 0: all at once, every step). On --resume the run's own
+    /// unless given; given, from the resumed iteration on.
+    #[arg(long, value_name = "N")]
+    pub env_group: Option<usize>,
     /// Adam's learning rate, or the starting one with --desired-kl (default 3e-4; a new run's setting, kept
     /// on --resume).
     #[arg(long)]
@@ -356,6 +361,7 @@ impl TryFrom<&TrainArgs> for ictrl_learn::TrainOptions {
             root_deviation_factor: a.root_deviation_factor,
             aps_redraw: a.aps_redraw,
             reward_weights: a.reward_weights.iter().cloned().collect(),
+            env_group: a.env_group,
         })
     }
 }
@@ -512,6 +518,9 @@ pub enum BenchCommand {
         /// Minibatches per epoch (default: the recipe's 4).
         #[arg(long)]
         num_minibatches: Option<usize>,
+        /// Environments stepped together through a rollout (default: the recipe's 8; 0: all at once).
+        #[arg(long)]
+        env_group: Option<usize>,
         #[arg(long)]
         json: bool,
     },

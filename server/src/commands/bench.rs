@@ -150,6 +150,7 @@ pub fn train(
     robot: &str,
     motions: &str,
     recipe: [Option<usize>; 3],
+    env_group: Option<usize>,
     iterations: usize,
     json: bool,
 ) -> Result<()> {
@@ -170,6 +171,7 @@ pub fn train(
     config.ppo.num_envs = envs.unwrap_or(config.ppo.num_envs);
     config.ppo.update_epochs = epochs.unwrap_or(ictrl_learn::config::recipe::UPDATE_EPOCHS);
     config.ppo.num_minibatches = minibatches.unwrap_or(config.ppo.num_minibatches);
+    config.ppo.env_group = env_group.unwrap_or(ictrl_learn::config::recipe::ENV_GROUP);
     config.data_dir = Some(data.root().to_path_buf());
     config.env.solver = Some(robot.config.solver());
     let template = Arc::new(RobotTemplate::new(Arc::new(robot))?);
@@ -178,11 +180,12 @@ pub fn train(
         return super::print_json(&r);
     }
     println!(
-        "{} on {}: {} envs × {} steps, {} epochs × {} minibatches of {}, {} threads, {} iterations",
+        "{} on {}: {} envs × {} steps in groups of {}, {} epochs × {} minibatches of {}, {} threads, {} iterations",
         r.robot,
         r.motions.join(","),
         r.envs,
         r.steps_per_env,
+        r.env_group,
         r.epochs,
         r.minibatches,
         r.minibatch_size,

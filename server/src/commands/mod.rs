@@ -51,8 +51,9 @@ pub fn run(cli: Cli) -> Result<()> {
             iterations,
             update_epochs,
             num_minibatches,
+            env_group,
             json,
-        })) => bench::train(&data()?, &robot, &motions, [envs, update_epochs, num_minibatches], iterations, json),
+        })) => bench::train(&data()?, &robot, &motions, [envs, update_epochs, num_minibatches], env_group, iterations, json),
         Some(Command::Bench(BenchCommand::Sim { robot, envs, seconds, steps, solver, multibody, json })) => {
             bench::sim(&data()?, &robot, envs, seconds, steps, &solver, multibody, json)
         }

@@ -26,7 +26,12 @@ impl VecEnv {
 
     /// Steps every environment with its row of `actions` (`len() × dof`, row-major).
     pub fn step(&mut self, actions: &[f32]) -> Vec<Result<StepOutput>> {
-        let dof = actions.len() / self.envs.len().max(1);
-        self.envs.par_iter_mut().zip(actions.par_chunks(dof.max(1))).map(|(env, u)| env.step(u)).collect()
+        self.step_group(0..self.envs.len(), actions)
+    }
+
+    /// Steps the environments `group` with their rows of `actions` (`group.len() × dof`, row-major).
+    pub fn step_group(&mut self, group: std::ops::Range<usize>, actions: &[f32]) -> Vec<Result<StepOutput>> {
+        let dof = actions.len() / group.len().max(1);
+        self.envs[group].par_iter_mut().zip(actions.par_chunks(dof.max(1))).map(|(env, u)| env.step(u)).collect()
     }
 }
