@@ -142,9 +142,10 @@ impl RolloutEnv for Recording {
 /// mean is ≈ 0 with the same σ, does not have). Returns the mean style reward that the run's final
 /// discriminator gives the first iteration's transitions and the last iteration's, and the mean raw action of
 /// the first and the last iteration.
-fn amp_bandit(style_weight: f64) -> ([f64; 2], [f64; 2]) {
+fn amp_bandit(style_weight: f64, env_group: usize) -> ([f64; 2], [f64; 2]) {
     let bruce = robot("bruce");
     let mut config = bandit_config(); // with the project's initial σ (e^−2)
+    config.ppo.env_group = env_group;
     config.env.rewards = RewardConfig::amp();
     let amp_config = AmpConfig {
         learning_rate: 1e-3,
@@ -200,8 +201,8 @@ fn amp_bandit(style_weight: f64) -> ([f64; 2], [f64; 2]) {
 /// 0.014 and 0.000 → 0.006. About half the margins are asserted.
 #[test]
 fn ppo_with_amp_s_style_reward_makes_the_policy_look_like_the_reference() {
-    let (style, action) = amp_bandit(0.5);
-    let (control, control_action) = amp_bandit(0.0);
+    let (style, action) = amp_bandit(0.5, 0);
+    let (control, control_action) = amp_bandit(0.0, 0);
     eprintln!(
         "first → last iteration: style reward under the final discriminator, mean raw action: AMP {:.3} → {:.3}, \
          {:.3} → {:.3}; without the style reward {:.3} → {:.3}, {:.3} → {:.3}",
@@ -210,4 +211,15 @@ fn ppo_with_amp_s_style_reward_makes_the_policy_look_like_the_reference() {
     assert!(style[1] > style[0] + 0.3, "the policy should come to look like the reference: {style:?}");
     assert!(action[1] > 0.15, "the policy should move towards the reference's actions: {action:?}");
     assert!(control[1] < 0.2 && control_action[1].abs() < 0.1, "without the style reward it should not: {control:?} {control_action:?}");
+}
+
+/// The same with the rollout in groups of 8 of the 32 environments (each group's transitions, and the AMP
+/// features its resets start from, are its own). Measured as above: style reward 0.000 → 0.617, mean raw
+/// action 0.000 → 0.305. The same margins are asserted.
+#[test]
+fn ppo_with_amp_s_style_reward_does_the_same_with_the_rollout_in_groups() {
+    let (style, action) = amp_bandit(0.5, 8);
+    eprintln!("in groups of 8: style reward {:.3} → {:.3}, mean raw action {:.3} → {:.3}", style[0], style[1], action[0], action[1]);
+    assert!(style[1] > style[0] + 0.3, "the policy should come to look like the reference: {style:?}");
+    assert!(action[1] > 0.15, "the policy should move towards the reference's actions: {action:?}");
 }
