@@ -809,8 +809,8 @@ impl TrainConfig {
     /// This saved run continued with what `call` may change (the resume rule of [`TrainOptions::resolve`]):
     /// budget, checkpointing, data directory, random-start fraction, the scheduler's redraw rule, adaptive
     /// learning rate, reference noise, ending on root deviation (the rule and its distance), the rollout's
-    /// environment groups and the reward weights from `call` (which [`TrainOptions::resolve`] builds from the run's own and the call's
-    /// changes), everything else from `self`.
+    /// environment groups and the reward weights from `call` (which [`TrainOptions::resolve`] builds from the
+    /// run's own and the call's changes), everything else from `self`.
     pub fn resumed_with(&self, call: &TrainConfig) -> TrainConfig {
         TrainConfig {
             aps: ApsConfig {
