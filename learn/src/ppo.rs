@@ -546,16 +546,32 @@ mod tests {
         assert!(stats.policy_loss < 0.0, "the surrogate improves over the epochs: {stats:?}");
     }
 
-    /// A toy problem through the full loop (rollout, GAE, update): one-step episodes with reward
-    /// `−Σ (u_j − 1)²`. The policy starts at `μ = 0, σ = 1` (expected reward −4) and must move.
+    /// Toy environments for the whole loop: `n` environments with a constant observation of 3 values and
+    /// `dof` actions; environment `e`'s `k`-th step (from 0) with action row `u` gets `(reward, ended) =
+    /// outcome(e, k, u)`. Records the group of each call.
     struct Toy {
-        n: usize,
         obs: Vec<f32>,
+        dof: usize,
+        outcome: fn(usize, usize, &[f32]) -> (f64, bool),
+        steps: Vec<usize>,
+        calls: Vec<std::ops::Range<usize>>,
+    }
+
+    impl Toy {
+        fn new(n: usize, dof: usize, outcome: fn(usize, usize, &[f32]) -> (f64, bool)) -> Self {
+            Self { obs: vec![0.5; 3 * n], dof, outcome, steps: vec![0; n], calls: Vec::new() }
+        }
+
+        /// One-step episodes with reward `−Σ (u_j − 1)²`: a policy starting at `μ = 0, σ = 1` (expected
+        /// reward −4) must move to 1.
+        fn aim_at_one(n: usize) -> Self {
+            Self::new(n, 2, |_, _, u| (-u.iter().map(|&x| f64::from(x - 1.0).powi(2)).sum::<f64>(), true))
+        }
     }
 
     impl RolloutEnv for Toy {
         fn num_envs(&self) -> usize {
-            self.n
+            self.steps.len()
         }
         fn actor_dim(&self) -> usize {
             3
@@ -564,7 +580,7 @@ mod tests {
             3
         }
         fn dof(&self) -> usize {
-            2
+            self.dof
         }
         fn actor_obs(&self) -> &[f32] {
             &self.obs
@@ -573,28 +589,29 @@ mod tests {
             &self.obs
         }
         fn step(&mut self, group: std::ops::Range<usize>, actions: &[f32]) -> Result<crate::rollout::StepBatch> {
-            let rewards: Vec<f64> =
-                actions.chunks(2).map(|u| -u.iter().map(|&x| f64::from(x - 1.0).powi(2)).sum::<f64>()).collect();
-            let finished = rewards
-                .iter()
-                .map(|&r| EpisodeRecord {
-                    motion: 0,
-                    start_frame: 0,
-                    episode_return: r,
-                    episode_length: 1,
-                    end: ictrl_sim::env::DoneReason::Fell,
-                    lived: false,
-                    success: false,
-                })
-                .collect();
-            Ok(crate::rollout::StepBatch {
-                ended: vec![true; group.len()],
-                final_critic_obs: vec![None; group.len()],
-                finished,
-                rewards,
-                terms: RewardTerms::default(),
-                amp_transitions: None,
-            })
+            assert_eq!(actions.len(), group.len() * self.dof, "one action row per environment of the group");
+            self.calls.push(group.clone());
+            let mut batch = crate::rollout::StepBatch::default();
+            for (e, u) in group.zip(actions.chunks(self.dof)) {
+                let k = self.steps[e];
+                let (reward, ended) = (self.outcome)(e, k, u);
+                self.steps[e] = k + 1;
+                batch.rewards.push(reward);
+                batch.ended.push(ended);
+                batch.final_critic_obs.push(None);
+                if ended {
+                    batch.finished.push(EpisodeRecord {
+                        motion: 0,
+                        start_frame: 0,
+                        episode_return: reward,
+                        episode_length: 1,
+                        end: ictrl_sim::env::DoneReason::Fell,
+                        lived: false,
+                        success: false,
+                    });
+                }
+            }
+            Ok(batch)
         }
     }
 
@@ -604,7 +621,7 @@ mod tests {
         let actor = ActorConfig::new(3, 2).with_hidden_size(32).with_hidden_layers(2);
         let critic = CriticConfig::new(3).with_hidden_size(32).with_hidden_layers(2);
         let mut ppo = Ppo::new(cfg, &actor, &critic, 1).expect("ppo");
-        let mut env = Toy { n: 16, obs: vec![0.5; 48] };
+        let mut env = Toy::aim_at_one(16);
         let cancel = AtomicBool::new(false);
         let mut rewards = Vec::new();
         for _ in 0..40 {
@@ -623,61 +640,12 @@ mod tests {
         let actor = ActorConfig::new(3, 2).with_hidden_size(32).with_hidden_layers(2);
         let critic = CriticConfig::new(3).with_hidden_size(32).with_hidden_layers(2);
         let mut ppo = Ppo::new(cfg, &actor, &critic, 1).expect("ppo");
-        let mut env = Toy { n: 14, obs: vec![0.5; 42] };
+        let mut env = Toy::aim_at_one(14);
         let cancel = AtomicBool::new(false);
         let rewards: Vec<f64> =
             (0..40).map(|_| ppo.iterate(&mut env, 3e-3, &cancel).expect("iterate").expect("stats").reward_mean).collect();
         assert!(rewards[..3].iter().sum::<f64>() / 3.0 < -3.0, "starts near −4: {rewards:?}");
         assert!(rewards[rewards.len() - 3..].iter().sum::<f64>() / 3.0 > -1.0, "learns to aim at 1: {rewards:?}");
-    }
-
-    /// Environments that count their own steps: environment `e`'s `k`-th step (from 0) is rewarded
-    /// `1000·e + k` and ends an episode every 5 steps; the observation is `[e, k]`. Records each call's group.
-    struct Counting {
-        steps: Vec<usize>,
-        obs: Vec<f32>,
-        calls: Vec<std::ops::Range<usize>>,
-    }
-
-    impl Counting {
-        fn new(n: usize) -> Self {
-            Self { steps: vec![0; n], obs: (0..n).flat_map(|e| [e as f32, 0.0]).collect(), calls: Vec::new() }
-        }
-    }
-
-    impl RolloutEnv for Counting {
-        fn num_envs(&self) -> usize {
-            self.steps.len()
-        }
-        fn actor_dim(&self) -> usize {
-            2
-        }
-        fn critic_dim(&self) -> usize {
-            2
-        }
-        fn dof(&self) -> usize {
-            1
-        }
-        fn actor_obs(&self) -> &[f32] {
-            &self.obs
-        }
-        fn critic_obs(&self) -> &[f32] {
-            &self.obs
-        }
-        fn step(&mut self, group: std::ops::Range<usize>, actions: &[f32]) -> Result<crate::rollout::StepBatch> {
-            assert_eq!(actions.len(), group.len(), "one action row per environment of the group");
-            self.calls.push(group.clone());
-            let mut batch = crate::rollout::StepBatch::default();
-            for e in group {
-                let k = self.steps[e];
-                batch.rewards.push(1000.0 * e as f64 + k as f64);
-                batch.ended.push((k + 1) % 5 == 0);
-                batch.final_critic_obs.push(None);
-                self.steps[e] = k + 1;
-                self.obs[2 * e + 1] = (k + 1) as f32;
-            }
-            Ok(batch)
-        }
     }
 
     /// In groups or all at once, step `t` of environment `e` lands in row `t·n + e` of the buffer, every
@@ -688,10 +656,11 @@ mod tests {
         let (n, steps) = (7, 6);
         let run = |group: usize| {
             let cfg = PpoConfig { num_envs: n, num_steps: steps, norm_reward: false, env_group: group, ..PpoConfig::default() };
-            let actor = ActorConfig::new(2, 1).with_hidden_size(8).with_hidden_layers(1);
-            let critic = CriticConfig::new(2).with_hidden_size(8).with_hidden_layers(1);
+            let actor = ActorConfig::new(3, 1).with_hidden_size(8).with_hidden_layers(1);
+            let critic = CriticConfig::new(3).with_hidden_size(8).with_hidden_layers(1);
             let mut ppo = Ppo::new(cfg, &actor, &critic, 2).expect("ppo");
-            let mut env = Counting::new(n);
+            // Environment `e`'s `k`-th step is rewarded `1000·e + k` and ends an episode every 5 steps.
+            let mut env = Toy::new(n, 1, |e, k, _| (1000.0 * e as f64 + k as f64, (k + 1) % 5 == 0));
             let stats = ppo.collect(&mut env, &AtomicBool::new(false)).expect("collect").expect("not cancelled");
             assert_eq!(stats.env_steps, n * steps);
             assert_eq!(env.steps, vec![steps; n], "every environment took every step");
