@@ -261,12 +261,12 @@ impl TrainEnvs {
         Ok(batch)
     }
 
-    /// Starts a new episode in each of `which` (sorted env indices) at its motion's current clip start.
+    /// Starts a new episode in each of `which` (sorted env indices) at its motion's current clip start. Only
+    /// the environments from the first to the last of `which` are visited, so a group's resets stay with the
+    /// group's worlds.
     fn reset_envs(&mut self, which: &[usize]) -> Result<()> {
-        if which.is_empty() {
-            return Ok(());
-        }
-        let mut plan: Vec<Option<(Arc<Track>, usize, u64)>> = vec![None; self.num_envs()];
+        let (Some(&first), Some(&last)) = (which.first(), which.last()) else { return Ok(()) };
+        let mut plan: Vec<Option<(Arc<Track>, usize, u64)>> = vec![None; last + 1 - first];
         for &e in which {
             let slot = &mut self.slots[e];
             (slot.start_frame, slot.random_start) = self.aps.episode_start(slot.motion);
@@ -274,16 +274,14 @@ impl TrainEnvs {
             slot.episode_length = 0;
             let seed = derive_seed(self.run_seed, stream::EPISODES, self.episodes_started);
             self.episodes_started += 1;
-            plan[e] = Some((self.tracks[slot.motion].clone(), slot.start_frame, seed));
+            plan[e - first] = Some((self.tracks[slot.motion].clone(), slot.start_frame, seed));
         }
-        let results: Vec<_> = self
-            .envs
-            .envs
+        let results: Vec<_> = self.envs.envs[first..=last]
             .par_iter_mut()
             .zip(plan.into_par_iter())
             .map(|(env, p)| p.map(|(track, start, seed)| env.reset(track, start, seed)))
             .collect();
-        for (e, r) in results.into_iter().enumerate() {
+        for (e, r) in (first..).zip(results) {
             if let Some(r) = r {
                 let obs = r?;
                 self.actor_obs[e * self.actor_dim..(e + 1) * self.actor_dim].copy_from_slice(&obs.actor_obs);
